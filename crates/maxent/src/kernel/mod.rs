@@ -1,0 +1,69 @@
+//! The backward and forward passes.
+//!
+//! Two implementations of the same recursion:
+//!
+//! - [`log`]: log space, any dynamics, any discount. `V_k` with `k` steps to go is stored
+//!   for every `k`, the policy is recomputed from it in the forward pass.
+//! - [`fast`]: deterministic dynamics and discount 1. Works with `E_k = exp(V_k)` held as
+//!   [`Ext`](crate::ext::Ext) numbers, so that the backward step of a state is a weighted
+//!   sum over its successors (no `exp`, no `log`), and runs the forward pass on the
+//!   adjoint `α_t = D_t / E_{T−t}`, which obeys `α_{t+1}(s') = Σ_{(s,a)→s'} e^{r(s,a)} α_t(s)`
+//!   and needs no policy at all; `D_t = α_t E_{T−t}`.
+//!
+//! Both keep the time-to-go indexing: the policy at step `t` of a horizon-`h`
+//! demonstration is the one with `h − t` steps to go, so one backward pass of the
+//! longest horizon serves demonstrations of every length.
+
+pub(crate) mod fast;
+pub(crate) mod log;
+
+/// States at and above which a pass runs its states in parallel (results do not depend on
+/// it).
+pub(crate) const PARALLEL_MIN_STATES: usize = 4096;
+/// States per parallel task.
+pub(crate) const CHUNK: usize = 1024;
+
+/// Where a demonstration group starts and how long it runs.
+#[derive(Debug, Clone)]
+pub(crate) struct Start {
+    /// Horizon of the group's demonstrations.
+    pub(crate) horizon: usize,
+    /// `(state, weight)`: weight = number of demonstrations starting there / all
+    /// demonstrations.
+    pub(crate) starts: Vec<(usize, f64)>,
+}
+
+/// What a forward pass adds up.
+#[derive(Debug, Clone)]
+pub(crate) struct Accumulator {
+    /// `Σ_t γ^t D_t(s)` over the counted steps and live states.
+    pub(crate) visitation: Vec<f64>,
+    /// `Σ_t γ^t D_t(s) π_t(a|s)` per action slot of the dynamics (state-action features).
+    pub(crate) slots: Option<Vec<f64>>,
+}
+
+impl Accumulator {
+    pub(crate) fn new(n_states: usize, n_slots: Option<usize>) -> Self {
+        Self {
+            visitation: vec![0.0; n_states],
+            slots: n_slots.map(|n| vec![0.0; n]),
+        }
+    }
+}
+
+/// `ln Σ exp(x)` of a slice of finite-or-`-∞` values (`-∞` when empty or all `-∞`).
+#[inline]
+pub(crate) fn log_sum_exp(xs: &[f64]) -> f64 {
+    let m = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if m.is_infinite() {
+        return m;
+    }
+    m + xs.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
+}
+
+/// Whether the value increments `a` (at `s`) and `b` (at a successor) agree within
+/// `tol · (1 + |value|)`.
+#[inline]
+pub(crate) fn increments_agree(a: f64, b: f64, value: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + value.abs())
+}

@@ -101,6 +101,7 @@ mod dynamics;
 mod error;
 mod ext;
 mod features;
+pub mod grid;
 mod kernel;
 mod optim;
 mod params;

@@ -181,7 +181,9 @@ impl GradientAscent {
 /// from the best weights after one that lowers it.
 ///
 /// Every weight keeps its sign, so weights `> 0` over features `≤ 0` keep every reward
-/// `≤ 0` and the cost map `−r` positive for Dijkstra. The stopping rule uses the gradient
+/// `≤ 0` and the cost map `−r` positive for Dijkstra. One update changes a weight by a
+/// factor of at most `e^{±50}`, so that no weight is driven to exactly 0 (from where a
+/// multiplicative update could never recover) or to ∞. The stopping rule uses the gradient
 /// projected onto `θ ≥ 0`: a component whose weight is at its bound (below `1e-10` of the
 /// largest weight) and whose gradient points out of the feasible set does not count.
 /// When `λ` falls below `min_step` without an improvement, no update of any reachable size
@@ -221,6 +223,11 @@ impl Default for ExponentiatedGradient {
         }
     }
 }
+
+/// An update multiplies a weight by at most `e^50` and at least `e^-50`, so that no
+/// weight reaches 0 (where a multiplicative update could never move it again) or ∞ in one
+/// step, however large the step size has grown.
+const MAX_EXPONENT: f64 = 50.0;
 
 /// Norm of the gradient projected onto `θ ≥ 0`.
 fn projected_norm(theta: &[f64], gradient: &[f64]) -> f64 {
@@ -274,7 +281,7 @@ impl ExponentiatedGradient {
             let trial: Vec<f64> = theta
                 .iter()
                 .zip(&eval.gradient)
-                .map(|(t, g)| t * (lambda * g).exp())
+                .map(|(t, g)| t * (lambda * g).clamp(-MAX_EXPONENT, MAX_EXPONENT).exp())
                 .collect();
             let trial_eval = evaluate_finite(problem, &trial)?;
             evaluations += 1;

@@ -38,8 +38,6 @@ const Z_MAX: f64 = f64::from_bits(((1023 + 760) as u64) << 52);
 pub(crate) struct FastRewards {
     /// `e^{r̄(s)}` per node (1 for terminal states and the sink).
     pub(crate) mu: Vec<Ext>,
-    /// `ln μ`.
-    pub(crate) ln_mu: Vec<f64>,
     /// Edge weights.
     pub(crate) w: Vec<f64>,
     /// Edge weights in predecessor order.
@@ -50,10 +48,11 @@ impl FastRewards {
     /// From the best reward `r̄(s)` of each state and the weight `w_e` of each edge.
     pub(crate) fn new(graph: &Graph, fixed: &[bool], best: &[f64], w: Vec<f64>) -> Self {
         let n = graph.n_nodes;
-        let ln_mu: Vec<f64> = (0..n).map(|s| if fixed[s] { 0.0 } else { best[s] }).collect();
-        let mu = ln_mu.iter().map(|&v| Ext::from_ln(v)).collect();
+        let mu = (0..n)
+            .map(|s| Ext::from_ln(if fixed[s] { 0.0 } else { best[s] }))
+            .collect();
         let pw = graph.pred_edge.iter().map(|&e| w[e as usize]).collect();
-        Self { mu, ln_mu, w, pw }
+        Self { mu, w, pw }
     }
 }
 
@@ -121,14 +120,38 @@ fn back_node(g: &Graph, rw: &FastRewards, prev: &[Ext], s: usize) -> (Ext, bool)
     }
 }
 
-/// One node of a backward step, exactly in log space.
+/// One node of a backward step, aligned to the largest band among its terms (a term more
+/// than 768 binary orders below it is dropped); in log space relative to that band when
+/// even the largest terms are tiny (state-action weights below `2^-400`).
 #[cold]
 fn back_node_slow(g: &Graph, rw: &FastRewards, prev: &[Ext], s: usize) -> Ext {
-    let terms: Vec<f64> = g
-        .edges(s)
-        .map(|e| rw.w[e].ln() + prev[g.edge_next[e] as usize].ln())
+    let terms = g.edges(s).map(|e| (rw.w[e], prev[g.edge_next[e] as usize]));
+    aligned_sum(terms).mul(rw.mu[s])
+}
+
+/// `Σ w_j x_j` of non-negative weights and [`Ext`] values whose mantissas are at least 1
+/// (they may exceed `2^256`), exact to rounding.
+fn aligned_sum(terms: impl Iterator<Item = (f64, Ext)> + Clone) -> Ext {
+    let top = terms
+        .clone()
+        .filter(|(w, x)| *w > 0.0 && !x.is_zero())
+        .map(|(_, x)| x.e)
+        .max();
+    let Some(top) = top else {
+        return Ext::ZERO;
+    };
+    let z: f64 = terms.clone().map(|(w, x)| w * x.m * band_factor(x.e - top)).sum();
+    if z >= Z_MIN {
+        return Ext::normalize(z, top);
+    }
+    // every term of the top band has a tiny weight: sum the logarithms relative to it
+    let rel: Vec<f64> = terms
+        .filter(|(w, x)| *w > 0.0 && !x.is_zero())
+        .map(|(w, x)| w.ln() + x.m.ln() + f64::from(x.e - top) * crate::ext::BAND_NATS)
         .collect();
-    Ext::from_ln(rw.ln_mu[s] + log_sum_exp(&terms))
+    let l = log_sum_exp(&rel);
+    let r = Ext::from_ln(l);
+    Ext { m: r.m, e: r.e + top }
 }
 
 /// `|ln x|` to within `ln 2` (from the binary exponents), for the scale of a tolerance.
@@ -290,12 +313,7 @@ fn fwd_node(g: &Graph, pw: &[f64], gs: &[Ext], s: usize, e0: i32) -> Ext {
 
 #[cold]
 fn fwd_node_slow(g: &Graph, pw: &[f64], gs: &[Ext], s: usize) -> Ext {
-    let terms: Vec<f64> = g
-        .preds(s)
-        .filter(|&j| !gs[g.pred_src[j] as usize].is_zero())
-        .map(|j| pw[j].ln() + gs[g.pred_src[j] as usize].ln())
-        .collect();
-    Ext::from_ln(log_sum_exp(&terms))
+    aligned_sum(g.preds(s).map(|j| (pw[j], gs[g.pred_src[j] as usize])))
 }
 
 /// `D = α E` as a double, from unnormalised `α` (mantissa below `2^512`); below `2^-512`

@@ -1,0 +1,698 @@
+//! MaxEnt IRL: equivalences that pin the recursion down (path enumeration, the two
+//! kernels, goal conditioning, horizons, padding), determinism, and every input error.
+
+use hirl_maxent::grid::{Grid8, blob_features};
+use hirl_maxent::{
+    Demonstration, ExponentiatedGradient, Features, FinalState, Kernel, Lengths, MaxEntError, MaxEntParams,
+    MaxEntProblem, SoftPolicy,
+};
+use hirl_mdp::random::{RandomMdp, random_mdp};
+use hirl_mdp::{ActionId, FiniteMdp, Mdp, StateId, rng_stream};
+use rand::RngExt;
+
+/// A random deterministic model (one outcome per action), with terminal states and,
+/// optionally, `done` outcomes.
+fn deterministic(n: usize, a: usize, done_prob: f64, seed: u64) -> FiniteMdp {
+    let shape = RandomMdp {
+        max_branching: 1,
+        terminal_prob: 0.15,
+        done_prob,
+        ..RandomMdp::new(n, a)
+    };
+    random_mdp(&shape, seed)
+}
+
+fn random_features(rows: usize, k: usize, seed: u64) -> Vec<f64> {
+    let mut rng = rng_stream(seed, 9);
+    (0..rows * k).map(|_| rng.random::<f64>() * 2.0 - 1.0).collect()
+}
+
+fn random_theta(k: usize, seed: u64) -> Vec<f64> {
+    let mut rng = rng_stream(seed, 10);
+    (0..k).map(|_| rng.random::<f64>() * 2.0 - 1.0).collect()
+}
+
+/// Demonstrations sampled from the soft-optimal policy of `theta`, from random live starts.
+fn sampled_demos<M: Mdp>(
+    model: &M,
+    features: &Features,
+    theta: &[f64],
+    params: &MaxEntParams,
+    goal: Option<StateId>,
+    count: usize,
+    seed: u64,
+) -> Vec<Demonstration> {
+    let pi = SoftPolicy::new(model, features, theta, params, goal).unwrap();
+    let live: Vec<StateId> = StateId::all(model.n_states())
+        .filter(|&s| !model.is_terminal(s) && Some(s) != goal)
+        .collect();
+    let mut rng = rng_stream(seed, 11);
+    (0..count)
+        .map(|_| {
+            let start = live[rng.random_range(0..live.len())];
+            pi.sample(model, start, &mut rng).unwrap()
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
+}
+
+fn assert_close_all(what: &str, a: &[f64], b: &[f64], tol: f64) {
+    assert_eq!(a.len(), b.len(), "{what}");
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(close(*x, *y, tol), "{what}[{i}]: {x} vs {y}");
+    }
+}
+
+/// `log Σ exp(θᵀf)` and `E[f]` over every action sequence of `h` steps from `s`
+/// (stopping early in terminal states and after `done` outcomes): Ziebart et al. (2008)'s
+/// path distribution, by brute force.
+fn enumerate(model: &FiniteMdp, features: &Features, theta: &[f64], s: StateId, h: usize) -> (f64, Vec<f64>) {
+    let k = features.n_features();
+    let mut paths: Vec<Vec<f64>> = Vec::new();
+    fn walk(model: &FiniteMdp, features: &Features, s: StateId, left: usize, f: Vec<f64>, out: &mut Vec<Vec<f64>>) {
+        if left == 0 || model.is_terminal(s) {
+            out.push(f);
+            return;
+        }
+        for a in model.actions(s) {
+            let t = model.row(s, a)[0];
+            let mut g = f.clone();
+            for (x, y) in g.iter_mut().zip(features.row(s, a)) {
+                *x += y;
+            }
+            if t.done {
+                out.push(g);
+            } else {
+                walk(model, features, t.next, left - 1, g, out);
+            }
+        }
+    }
+    walk(model, features, s, h, vec![0.0; k], &mut paths);
+    let scores: Vec<f64> = paths
+        .iter()
+        .map(|f| f.iter().zip(theta).map(|(a, b)| a * b).sum())
+        .collect();
+    let m = scores.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let z: f64 = scores.iter().map(|x| (x - m).exp()).sum();
+    let mut ef = vec![0.0; k];
+    for (f, sc) in paths.iter().zip(&scores) {
+        let p = (sc - m).exp() / z;
+        for (e, x) in ef.iter_mut().zip(f) {
+            *e += p * x;
+        }
+    }
+    (m + z.ln(), ef)
+}
+
+#[test]
+fn on_deterministic_dynamics_it_is_the_maximum_entropy_path_distribution() {
+    for seed in 0..12 {
+        let (n, a, h, k) = (5, 3, 4, 2);
+        let model = deterministic(n, a, if seed % 2 == 0 { 0.0 } else { 0.2 }, seed);
+        let state_action = seed % 3 == 0;
+        let features = if state_action {
+            Features::state_action(n, a, k, random_features(n * a, k, seed)).unwrap()
+        } else {
+            Features::state(n, k, random_features(n, k, seed)).unwrap()
+        };
+        let theta = random_theta(k, seed);
+        let params = MaxEntParams::new(h).lengths(Lengths::PerDemonstration);
+        let demos = sampled_demos(&model, &features, &theta, &params, None, 4, seed);
+        for kernel in [Kernel::Auto, Kernel::LogSpace] {
+            let problem = MaxEntProblem::new(&model, &features, &demos, &params.clone().kernel(kernel)).unwrap();
+            let eval = problem.evaluate(&theta).unwrap();
+            let mut expected = vec![0.0; k];
+            for (i, d) in demos.iter().enumerate() {
+                let (log_z, ef) = enumerate(&model, &features, &theta, d.start(), d.transitions());
+                let mut f = vec![0.0; k];
+                for (t, &s) in d.states()[..d.transitions()].iter().enumerate() {
+                    let act = d.actions().unwrap()[t];
+                    for (x, y) in f.iter_mut().zip(features.row(s, act)) {
+                        *x += y;
+                    }
+                }
+                let ll = f.iter().zip(&theta).map(|(a, b)| a * b).sum::<f64>() - log_z;
+                assert!(
+                    close(eval.demo_log_likelihoods[i], ll, 1e-12),
+                    "seed {seed} {kernel:?} demo {i}: {} vs {ll}",
+                    eval.demo_log_likelihoods[i]
+                );
+                for (e, x) in expected.iter_mut().zip(&ef) {
+                    *e += x / demos.len() as f64;
+                }
+            }
+            assert_close_all(
+                &format!("seed {seed} {kernel:?} E[f]"),
+                &eval.expected_features,
+                &expected,
+                1e-12,
+            );
+        }
+    }
+}
+
+/// Every quantity of an evaluation, both kernels.
+fn assert_kernels_agree<M: Mdp>(
+    model: &M,
+    features: &Features,
+    demos: &[Demonstration],
+    params: &MaxEntParams,
+    theta: &[f64],
+    tag: &str,
+) {
+    let fast = MaxEntProblem::new(model, features, demos, &params.clone().kernel(Kernel::Auto)).unwrap();
+    let slow = MaxEntProblem::new(model, features, demos, &params.clone().kernel(Kernel::LogSpace)).unwrap();
+    assert!(fast.uses_fast_kernel() && !slow.uses_fast_kernel(), "{tag}");
+    let (a, b) = (fast.evaluate(theta).unwrap(), slow.evaluate(theta).unwrap());
+    assert!(
+        close(a.log_likelihood, b.log_likelihood, 1e-11),
+        "{tag}: {} vs {}",
+        a.log_likelihood,
+        b.log_likelihood
+    );
+    assert_close_all(&format!("{tag} gradient"), &a.gradient, &b.gradient, 1e-10);
+    assert_close_all(&format!("{tag} visitation"), &a.visitation, &b.visitation, 1e-10);
+    assert_close_all(
+        &format!("{tag} demo ll"),
+        &a.demo_log_likelihoods,
+        &b.demo_log_likelihoods,
+        1e-11,
+    );
+    if let (Some(x), Some(y)) = (&a.state_action_visitation, &b.state_action_visitation) {
+        assert_close_all(&format!("{tag} state-action visitation"), x, y, 1e-10);
+    }
+}
+
+#[test]
+fn the_fast_kernel_agrees_with_the_log_space_kernel() {
+    for seed in 0..16u64 {
+        let (n, a, k) = (9, 3, 3);
+        let model = deterministic(n, a, if seed % 4 == 1 { 0.15 } else { 0.0 }, seed);
+        let state_action = seed % 3 == 2;
+        let features = if state_action {
+            Features::state_action(n, a, k, random_features(n * a, k, seed)).unwrap()
+        } else {
+            Features::state(n, k, random_features(n, k, seed)).unwrap()
+        };
+        // large weights: values spread over many nats, bands of the fast kernel differ
+        let theta: Vec<f64> = random_theta(k, seed).iter().map(|w| w * 40.0).collect();
+        let final_state = match (state_action, seed % 3) {
+            (true, _) => FinalState::Excluded,
+            (false, 0) => FinalState::Rewarded,
+            (false, 1) => FinalState::CountedUnrewarded,
+            _ => FinalState::Excluded,
+        };
+        let lengths = if seed % 2 == 0 {
+            Lengths::Pad
+        } else {
+            Lengths::PerDemonstration
+        };
+        let params = MaxEntParams::new(12).final_state(final_state).lengths(lengths);
+        let goal = (seed % 5 == 0).then(|| StateId::all(n).find(|&s| !model.is_terminal(s)).unwrap_or(StateId(0)));
+        let theta_demo = random_theta(k, seed + 100);
+        let mut demos = sampled_demos(&model, &features, &theta_demo, &params, goal, 6, seed);
+        if goal.is_some() {
+            // goal-conditioned and plain demonstrations in one problem
+            demos.extend(sampled_demos(
+                &model,
+                &features,
+                &theta_demo,
+                &params,
+                None,
+                3,
+                seed + 1,
+            ));
+        }
+        assert_kernels_agree(&model, &features, &demos, &params, &theta, &format!("seed {seed}"));
+    }
+}
+
+#[test]
+fn the_fast_kernel_stays_exact_when_values_span_thousands_of_nats() {
+    // a corridor with a huge step cost: values differ by 1e4 nats between its ends
+    let g = Grid8::new(30, 1).unwrap().with_absorbing(StateId(29)).unwrap();
+    let mut phi = vec![-1.0; 30];
+    phi[29] = 0.0;
+    let features = Features::state(30, 1, phi).unwrap();
+    let demo = Demonstration::new((0..30).map(StateId).collect()).unwrap();
+    let params = MaxEntParams::new(60);
+    for w in [0.0, 3.0] {
+        assert_kernels_agree(
+            &g,
+            &features,
+            std::slice::from_ref(&demo),
+            &params,
+            &[w],
+            &format!("w {w}"),
+        );
+    }
+    // at 400 nats per step every other move has probability e^-400: the walk is the demo
+    let demos = std::slice::from_ref(&demo);
+    let fast = MaxEntProblem::new(&g, &features, demos, &params)
+        .unwrap()
+        .evaluate(&[400.0])
+        .unwrap();
+    let slow_params = params.clone().kernel(Kernel::LogSpace);
+    let slow = MaxEntProblem::new(&g, &features, demos, &slow_params)
+        .unwrap()
+        .evaluate(&[400.0])
+        .unwrap();
+    assert!(
+        (fast.expected_features[0] + 29.0).abs() < 1e-12,
+        "{}",
+        fast.expected_features[0]
+    );
+    // the log-space kernel carries V ≈ -1.2e4 in doubles, to about 1e-12, and so the policy
+    assert!(
+        (slow.expected_features[0] + 29.0).abs() < 1e-8,
+        "{}",
+        slow.expected_features[0]
+    );
+    // the path itself has probability 1; its 31 padded steps each choose among 8 moves
+    // that all stay at the goal, which the log-likelihood of a state path counts as ln 8
+    let ll = -31.0 * 8f64.ln();
+    assert!((fast.log_likelihood - ll).abs() < 1e-9, "{}", fast.log_likelihood);
+    assert!((slow.log_likelihood - ll).abs() < 1e-7, "{}", slow.log_likelihood);
+}
+
+#[test]
+fn a_goal_conditioned_demonstration_sees_its_goal_as_terminal() {
+    let (n, a, k) = (8, 3, 2);
+    let base = deterministic(n, a, 0.0, 3);
+    let goal = StateId::all(n).rev().find(|&s| !base.is_terminal(s)).unwrap();
+    // the same model with the goal made terminal
+    let mut b = FiniteMdp::builder(n, a);
+    for s in StateId::all(n) {
+        if base.is_terminal(s) || s == goal {
+            b.terminal(s.index());
+            continue;
+        }
+        for act in base.actions(s) {
+            let t = base.row(s, act)[0];
+            b.transition_done(s.index(), act.index(), t.next.index(), 1.0, 0.0, t.done);
+        }
+    }
+    let terminal_goal = b.build().unwrap();
+    let features = Features::state(n, k, random_features(n, k, 4)).unwrap();
+    let params = MaxEntParams::new(6);
+    let demos = sampled_demos(&base, &features, &random_theta(k, 5), &params, Some(goal), 5, 6);
+    let plain: Vec<Demonstration> = demos
+        .iter()
+        .map(|d| Demonstration::with_actions(d.states().to_vec(), d.actions().unwrap().to_vec()).unwrap())
+        .collect();
+    let theta = random_theta(k, 7);
+    for kernel in [Kernel::Auto, Kernel::LogSpace] {
+        let p = params.clone().kernel(kernel);
+        let conditioned = MaxEntProblem::new(&base, &features, &demos, &p).unwrap();
+        let reference = MaxEntProblem::new(&terminal_goal, &features, &plain, &p).unwrap();
+        assert_eq!(conditioned.goals(), vec![Some(goal)]);
+        let (x, y) = (
+            conditioned.evaluate(&theta).unwrap(),
+            reference.evaluate(&theta).unwrap(),
+        );
+        assert!(close(x.log_likelihood, y.log_likelihood, 1e-12), "{kernel:?}");
+        assert_close_all(&format!("{kernel:?} gradient"), &x.gradient, &y.gradient, 1e-12);
+        assert_close_all(&format!("{kernel:?} visitation"), &x.visitation, &y.visitation, 1e-12);
+    }
+}
+
+#[test]
+fn demonstrations_share_one_backward_pass_per_goal() {
+    let g = Grid8::new(6, 6).unwrap();
+    let (features, _) = blob_features(6, 6, 2, &[3.0], 1).unwrap();
+    let paths = [(0, 35), (6, 35), (30, 5), (1, 35)];
+    let demos: Vec<Demonstration> = paths
+        .iter()
+        .map(|&(a, b)| {
+            Demonstration::new(g.shortest_path(StateId(a), StateId(b)).unwrap())
+                .unwrap()
+                .toward_last()
+        })
+        .collect();
+    let problem = MaxEntProblem::new(&g, &features, &demos, &MaxEntParams::new(12)).unwrap();
+    assert_eq!(problem.goals(), vec![Some(StateId(35)), Some(StateId(5))]);
+    let eval = problem.evaluate(&vec![0.5; features.n_features()]).unwrap();
+    assert_eq!(eval.stationary_at.len(), 2);
+}
+
+#[test]
+fn a_per_demonstration_horizon_is_that_demonstration_alone() {
+    let (n, a, k) = (7, 2, 2);
+    let model = deterministic(n, a, 0.0, 21);
+    let features = Features::state(n, k, random_features(n, k, 22)).unwrap();
+    let params = MaxEntParams::new(8).lengths(Lengths::PerDemonstration);
+    let demos = sampled_demos(&model, &features, &random_theta(k, 23), &params, None, 6, 24);
+    let theta = random_theta(k, 25);
+    let all = MaxEntProblem::new(&model, &features, &demos, &params)
+        .unwrap()
+        .evaluate(&theta)
+        .unwrap();
+    for (i, d) in demos.iter().enumerate() {
+        if d.transitions() == 0 {
+            continue;
+        }
+        let own = MaxEntParams::new(d.transitions());
+        let alone = MaxEntProblem::new(&model, &features, std::slice::from_ref(d), &own).unwrap();
+        let e = alone.evaluate(&theta).unwrap();
+        assert!(close(all.demo_log_likelihoods[i], e.log_likelihood, 1e-12), "demo {i}");
+    }
+}
+
+#[test]
+fn implicit_padding_equals_explicit_padding_in_a_self_absorbing_state() {
+    let g = Grid8::new(5, 4).unwrap().with_absorbing(StateId(19)).unwrap();
+    let (features, _) = blob_features(5, 4, 2, &[2.0], 3).unwrap();
+    let path = g.shortest_path(StateId(0), StateId(19)).unwrap();
+    let horizon = 9;
+    let mut padded = path.clone();
+    padded.resize(horizon + 1, StateId(19));
+    let short = Demonstration::new(path).unwrap();
+    let long = Demonstration::new(padded).unwrap();
+    let theta = vec![0.7; features.n_features()];
+    for fs in [
+        FinalState::Excluded,
+        FinalState::Rewarded,
+        FinalState::CountedUnrewarded,
+    ] {
+        let params = MaxEntParams::new(horizon).final_state(fs);
+        let a = MaxEntProblem::new(&g, &features, &[short.clone()], &params)
+            .unwrap()
+            .evaluate(&theta)
+            .unwrap();
+        let b = MaxEntProblem::new(&g, &features, &[long.clone()], &params)
+            .unwrap()
+            .evaluate(&theta)
+            .unwrap();
+        assert_eq!(a.log_likelihood, b.log_likelihood, "{fs:?}");
+        assert_eq!(a.gradient, b.gradient, "{fs:?}");
+        assert_eq!(a.demo_steps, vec![horizon]);
+    }
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    // 70 × 70 = 4 900 states: the passes run their states in parallel
+    let side = 70;
+    let (features, masks) = blob_features(side, side, 3, &[4.0, 12.0], 2).unwrap();
+    let grid = Grid8::new(side, side)
+        .unwrap()
+        .with_obstacles(masks[0].clone())
+        .unwrap();
+    let free: Vec<StateId> = StateId::all(side * side).filter(|&s| !grid.is_blocked(s)).collect();
+    let goals = [free[free.len() - 1], free[free.len() / 2]];
+    let demos: Vec<Demonstration> = [free[0], free[7], free[100], free[2000]]
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &s)| {
+            let goal = goals[i % 2];
+            let path = grid.shortest_path(s, goal)?;
+            (path.len() > 1).then(|| Demonstration::new(path).unwrap().toward_last())
+        })
+        .collect();
+    assert!(demos.len() >= 2);
+    let params = MaxEntParams::new(150);
+    let problem = MaxEntProblem::new(&grid, &features, &demos, &params).unwrap();
+    assert!(problem.uses_fast_kernel());
+    let theta = vec![0.8; features.n_features()];
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| problem.evaluate(&theta).unwrap())
+    };
+    let one = run(1);
+    let two = run(2);
+    let three = run(3);
+    assert_eq!(one, two);
+    assert_eq!(one, three);
+}
+
+#[test]
+fn a_terminal_goal_with_step_costs_becomes_stationary_and_reuse_is_exact() {
+    let side = 20;
+    let (features, masks) = blob_features(side, side, 2, &[3.0], 5).unwrap();
+    let grid = Grid8::new(side, side)
+        .unwrap()
+        .with_obstacles(masks[0].clone())
+        .unwrap();
+    let free: Vec<StateId> = StateId::all(side * side).filter(|&s| !grid.is_blocked(s)).collect();
+    let goal = free[free.len() - 1];
+    let demos: Vec<Demonstration> = free[..5]
+        .iter()
+        .filter_map(|&s| grid.shortest_path(s, goal))
+        .map(|p| Demonstration::new(p).unwrap().toward_last())
+        .collect();
+    // every step costs more than the log 8 nats of entropy it could earn: the values
+    // converge (with cheaper steps the soft agent prefers to wander forever)
+    let theta = vec![3.0; features.n_features()];
+    let on = MaxEntParams::new(200);
+    let off = MaxEntParams::new(200).stationarity_tolerance(-1.0);
+    for kernel in [Kernel::Auto, Kernel::LogSpace] {
+        let a = MaxEntProblem::new(&grid, &features, &demos, &on.clone().kernel(kernel))
+            .unwrap()
+            .evaluate(&theta)
+            .unwrap();
+        let b = MaxEntProblem::new(&grid, &features, &demos, &off.clone().kernel(kernel))
+            .unwrap()
+            .evaluate(&theta)
+            .unwrap();
+        let k = a.stationary_at[0].unwrap_or(usize::MAX);
+        assert!(k < 120, "{kernel:?}: stationary at {k}");
+        assert!(close(a.log_likelihood, b.log_likelihood, 1e-12));
+        assert_close_all(&format!("{kernel:?}"), &a.gradient, &b.gradient, 1e-11);
+    }
+}
+
+#[test]
+fn expected_features_from_a_start_match_the_evaluation() {
+    let g = Grid8::new(6, 5).unwrap().with_absorbing(StateId(29)).unwrap();
+    let (features, _) = blob_features(6, 5, 2, &[3.0], 9).unwrap();
+    let demo = Demonstration::new(g.shortest_path(StateId(0), StateId(29)).unwrap()).unwrap();
+    let params = MaxEntParams::new(10);
+    let problem = MaxEntProblem::new(&g, &features, &[demo], &params).unwrap();
+    let theta = vec![0.3; features.n_features()];
+    let eval = problem.evaluate(&theta).unwrap();
+    let ef = problem
+        .expected_features_from(&theta, None, 10, &[(StateId(0), 1.0)])
+        .unwrap();
+    assert_eq!(ef, eval.expected_features);
+    let emp = problem.empirical_visitation();
+    assert!((emp.iter().sum::<f64>() - 10.0).abs() < 1e-12, "10 counted steps");
+    assert!((eval.visitation.iter().sum::<f64>() - 10.0).abs() < 1e-9);
+}
+
+#[test]
+fn exponentiated_gradient_keeps_rewards_non_positive() {
+    let side = 8;
+    let (features, _) = blob_features(side, side, 2, &[3.0], 4).unwrap();
+    assert!(features.is_non_positive());
+    let goal = StateId((side * side - 1) as u32);
+    let grid = Grid8::new(side, side).unwrap();
+    let demos: Vec<Demonstration> = [0, 3, 17, 40]
+        .iter()
+        .map(|&s| {
+            Demonstration::new(grid.shortest_path(StateId(s), goal).unwrap())
+                .unwrap()
+                .toward_last()
+        })
+        .collect();
+    let problem = MaxEntProblem::new(&grid, &features, &demos, &MaxEntParams::new(30)).unwrap();
+    let theta0 = vec![0.5; features.n_features()];
+    let fit = ExponentiatedGradient::default().fit(&problem, &theta0).unwrap();
+    assert!(fit.theta.iter().all(|&w| w > 0.0));
+    assert!(features.rewards(&fit.theta).unwrap().values().iter().all(|&r| r <= 0.0));
+    assert!(fit.evaluation.log_likelihood > problem.evaluate(&theta0).unwrap().log_likelihood);
+    // every accepted step raised the log-likelihood, every rejected one halved the step
+    let accepted: Vec<f64> = fit
+        .history
+        .iter()
+        .filter(|s| s.accepted)
+        .map(|s| s.log_likelihood)
+        .collect();
+    assert!(accepted.windows(2).all(|w| w[1] > w[0]));
+    for w in fit.history.windows(2) {
+        let expect = if w[0].accepted {
+            w[0].step * 2.0
+        } else {
+            w[0].step / 2.0
+        };
+        assert_eq!(w[1].step, expect);
+    }
+    let e = ExponentiatedGradient::default().fit(&problem, &vec![0.0; features.n_features()]);
+    assert!(matches!(e, Err(MaxEntError::NonPositiveWeight { feature: 0, .. })));
+}
+
+/// Builds a problem expecting an error whose message contains every fragment.
+fn check_error<M: Mdp>(
+    model: &M,
+    features: &Features,
+    demos: &[Demonstration],
+    params: &MaxEntParams,
+    fragments: &[&str],
+) {
+    let e = MaxEntProblem::new(model, features, demos, params).unwrap_err();
+    let msg = e.to_string();
+    for f in fragments {
+        assert!(msg.contains(f), "{msg:?} lacks {f:?}");
+    }
+}
+
+#[test]
+fn every_bad_input_is_rejected_with_the_ids_at_fault() {
+    // 0 -> 1 -> 2 (terminal), action 1 stays; 3 self-loops on both actions
+    let mut b = FiniteMdp::builder(4, 2);
+    b.transition(0, 0, 1, 1.0, 0.0).transition(0, 1, 0, 1.0, 0.0);
+    b.transition(1, 0, 2, 1.0, 0.0).transition(1, 1, 1, 1.0, 0.0);
+    b.transition(3, 0, 3, 1.0, 0.0).transition(3, 1, 3, 1.0, 0.0);
+    b.terminal(2);
+    let m = b.build().unwrap();
+    let phi = Features::state(4, 1, vec![-1.0, -1.0, 0.0, 0.0]).unwrap();
+    let p = MaxEntParams::new(3);
+    let path = |v: &[u32]| Demonstration::new(v.iter().map(|&s| StateId(s)).collect()).unwrap();
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 9])],
+        &p,
+        &["demonstration 0", "position 1", "state 9"],
+    );
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1, 2]), path(&[1, 0])],
+        &p,
+        &["demonstration 1", "from state 1 to state 0"],
+    );
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1, 2, 2])],
+        &p,
+        &["position 2", "state 2 ends the episode"],
+    );
+    check_error(&m, &phi, &[path(&[0, 0, 0, 0, 1])], &p, &["4 transitions", "horizon 3"]);
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1])],
+        &p,
+        &["ends after 1 of 3 steps in state 1", "not absorbing"],
+    );
+    check_error(&m, &phi, &[path(&[2])], &p, &["starts in state 2"]);
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1]).with_goal(StateId(1)), path(&[0]).with_goal(StateId(0))],
+        &p,
+        &["demonstration 1 starts in state 0"],
+    );
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1, 2]).with_goal(StateId(1))],
+        &p,
+        &["position 1", "state 1 ends the episode"],
+    );
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1]).with_goal(StateId(7))],
+        &p,
+        &["goal 7 is out of range"],
+    );
+    check_error(&m, &phi, &[], &p, &["no demonstrations"]);
+    let acts = |s: &[u32], a: &[u32]| {
+        Demonstration::with_actions(
+            s.iter().map(|&x| StateId(x)).collect(),
+            a.iter().map(|&x| ActionId(x)).collect(),
+        )
+        .unwrap()
+    };
+    check_error(&m, &phi, &[acts(&[0, 1], &[5])], &p, &["action 5 is out of range"]);
+    check_error(
+        &m,
+        &phi,
+        &[acts(&[0, 0], &[0])],
+        &p,
+        &["from state 0 to state 0 with action 0"],
+    );
+    check_error(
+        &m,
+        &phi,
+        &[acts(&[3, 3], &[0])],
+        &p,
+        &["has actions and ends early in non-terminal state 3"],
+    );
+    let sa = Features::state_action(4, 2, 1, vec![0.0; 8]).unwrap();
+    check_error(&m, &sa, &[path(&[0, 1, 2])], &p, &["demonstration 0 has no actions"]);
+    check_error(
+        &m,
+        &sa,
+        &[acts(&[0, 1, 2], &[0, 0])],
+        &MaxEntParams::reference(3),
+        &["CountedUnrewarded needs state features"],
+    );
+    let wrong = Features::state(5, 1, vec![0.0; 5]).unwrap();
+    check_error(
+        &m,
+        &wrong,
+        &[path(&[0, 1, 2])],
+        &p,
+        &["5 states", "the model has 4 states"],
+    );
+    check_error(&m, &phi, &[path(&[0, 1, 2])], &MaxEntParams::new(0), &["horizon"]);
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1, 2])],
+        &p.clone().discount(1.5),
+        &["discount = 1.5"],
+    );
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1, 2])],
+        &p.clone().stationarity_tolerance(f64::NAN),
+        &["stationarity_tolerance"],
+    );
+    // an action that is not available (a terminal state has none)
+    let mut b = FiniteMdp::builder(2, 2);
+    b.transition(0, 0, 1, 1.0, 0.0).terminal(1);
+    let m2 = b.build().unwrap();
+    let phi2 = Features::state(2, 1, vec![-1.0, 0.0]).unwrap();
+    check_error(
+        &m2,
+        &phi2,
+        &[acts(&[0, 1], &[1])],
+        &p,
+        &["action 1 is not available in state 0"],
+    );
+    // the valid ones build, and a padded terminal ending is fine
+    let ok = MaxEntProblem::new(&m, &phi, &[path(&[0, 1, 2]), path(&[3])], &p).unwrap();
+    assert!(matches!(
+        ok.evaluate(&[1.0, 2.0]),
+        Err(MaxEntError::WeightsLength { expected: 1, found: 2 })
+    ));
+    assert!(matches!(
+        ok.evaluate(&[f64::NAN]),
+        Err(MaxEntError::NonFiniteWeight { .. })
+    ));
+    assert!(matches!(
+        ok.distributions(&[1.0], 5),
+        Err(MaxEntError::NoSuchDemonstration { demo: 5, .. })
+    ));
+}
+
+#[test]
+fn log_likelihood_per_step_divides_by_the_decisions() {
+    let g = Grid8::new(4, 1).unwrap().with_terminal(StateId(3)).unwrap();
+    let phi = Features::state(4, 1, vec![-1.0, -1.0, -1.0, 0.0]).unwrap();
+    let demo = Demonstration::new(vec![StateId(0), StateId(1), StateId(2), StateId(3)]).unwrap();
+    let problem = MaxEntProblem::new(&g, &phi, &[demo], &MaxEntParams::new(8)).unwrap();
+    let e = problem.evaluate(&[0.0]).unwrap();
+    // three decisions (padding in the terminal state takes none), each among 8 moves
+    assert_eq!(e.demo_steps, vec![3]);
+    assert!(e.log_likelihood < 0.0);
+    assert!((e.log_likelihood_per_step() - e.log_likelihood / 3.0).abs() < 1e-15);
+}

@@ -378,11 +378,11 @@ fn implicit_padding_equals_explicit_padding_in_a_self_absorbing_state() {
         FinalState::CountedUnrewarded,
     ] {
         let params = MaxEntParams::new(horizon).final_state(fs);
-        let a = MaxEntProblem::new(&g, &features, &[short.clone()], &params)
+        let a = MaxEntProblem::new(&g, &features, std::slice::from_ref(&short), &params)
             .unwrap()
             .evaluate(&theta)
             .unwrap();
-        let b = MaxEntProblem::new(&g, &features, &[long.clone()], &params)
+        let b = MaxEntProblem::new(&g, &features, std::slice::from_ref(&long), &params)
             .unwrap()
             .evaluate(&theta)
             .unwrap();

@@ -58,7 +58,7 @@ fn demos(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
     fn every_policy_row_is_a_finite_distribution(
@@ -94,7 +94,9 @@ proptest! {
         let theta = weights(k, scale, seed);
         let ds = demos(&m, &phi, &weights(k, 1.0, seed + 1), &MaxEntParams::new(horizon), 3, seed);
         let problem = MaxEntProblem::new(&m, &phi, &ds, &params).unwrap();
-        prop_assert_eq!(problem.uses_fast_kernel(), fast && deterministic);
+        // (a model drawn with up to 3 outcomes may still have one everywhere)
+        prop_assert!(fast || !problem.uses_fast_kernel());
+        prop_assert!(!(fast && deterministic) || problem.uses_fast_kernel());
         for (i, d) in ds.iter().enumerate() {
             let dist = problem.distributions(&theta, i).unwrap();
             prop_assert_eq!(dist.states.len(), d.transitions() + 1);
@@ -140,14 +142,17 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(16))]
+    #![proptest_config(ProptestConfig::with_cases(64))]
 
+    /// On deterministic dynamics the demonstrations' mean counts are a mixture of path
+    /// counts, so some soft-optimal policy matches them and the optimum is finite. (On
+    /// stochastic dynamics sampled transitions carry noise that no policy reproduces, and
+    /// exact matching need not exist.)
     #[test]
     fn learning_from_soft_optimal_demonstrations_matches_their_feature_counts(
-        n in 3..=6usize, a in 2..=3usize, k in 1..=3usize, horizon in 2..=5usize,
-        deterministic: bool, seed: u64,
+        n in 3..=6usize, a in 2..=3usize, k in 1..=3usize, horizon in 2..=5usize, seed: u64,
     ) {
-        let m = model(n, a, deterministic, seed);
+        let m = model(n, a, true, seed);
         let phi = features(n, a, k, false, seed);
         let params = MaxEntParams::new(horizon);
         let truth = weights(k, 1.5, seed + 11);

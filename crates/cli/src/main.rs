@@ -25,6 +25,8 @@ struct Cli {
 enum Command {
     /// Solve a tabular MDP by value iteration.
     Solve(commands::solve::Args),
+    /// Learn reward weights from demonstrations by MaxEnt IRL.
+    Irl(commands::irl::Args),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -34,6 +36,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
     match cli.command {
         Command::Solve(args) => commands::solve::run(&args),
+        Command::Irl(args) => commands::irl::run(&args),
     }
 }
 

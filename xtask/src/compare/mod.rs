@@ -1,5 +1,6 @@
 //! `cargo xtask compare-peers WHAT`: the same problems through hirl and the references.
 
+mod maxent;
 mod vi;
 
 use anyhow::Result;
@@ -18,11 +19,14 @@ pub(crate) struct Args {
 enum What {
     /// Value iteration against pymdptoolbox.
     Vi(vi::Args),
+    /// MaxEnt IRL iterations against the numpy reference.
+    Maxent(maxent::Args),
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     match &args.what {
         What::Vi(a) => vi::run(a),
+        What::Maxent(a) => maxent::run(a),
     }
 }
 

@@ -50,6 +50,8 @@ struct Group {
     k_max: usize,
     starts: Vec<Start>,
     demos: Vec<usize>,
+    /// Fast kernel: the largest steps-to-go at which each node's value is needed.
+    needed: Option<Vec<i64>>,
 }
 
 /// The value of the objective at some weights, and everything computed on the way.
@@ -274,6 +276,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                         k_max: 0,
                         starts: Vec::new(),
                         demos: Vec::new(),
+                        needed: None,
                     });
                     problem.groups.len() - 1
                 }
@@ -287,6 +290,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                     group.starts.push(Start {
                         horizon: info.horizon,
                         starts: Vec::new(),
+                        dist: None,
                     });
                     group.starts.last_mut().unwrap_or_else(|| unreachable!("just pushed"))
                 }
@@ -301,6 +305,18 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             group.starts.sort_by_key(|s| s.horizon);
             for s in &mut group.starts {
                 s.starts.sort_by_key(|&(state, _)| state);
+            }
+            if let Some(graph) = &problem.graph {
+                for s in &mut group.starts {
+                    let states: Vec<usize> = s.starts.iter().map(|&(state, _)| state).collect();
+                    s.dist = Some(fast::distances(graph, &states, group.goal));
+                }
+                let pairs: Vec<(usize, &[u32])> = group
+                    .starts
+                    .iter()
+                    .filter_map(|s| s.dist.as_deref().map(|d| (s.horizon, d)))
+                    .collect();
+                group.needed = Some(fast::slack(&pairs, graph.n_nodes));
             }
         }
         Ok(problem)
@@ -597,8 +613,9 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         })
     }
 
-    /// The backward pass of `goal` up to `k_max` steps to go.
-    fn backward(&self, prep: &Prepared, goal: Option<usize>, k_max: usize) -> Backward {
+    /// The backward pass of `goal` up to `k_max` steps to go; with `needed`, only the
+    /// values some demonstration of the group can use.
+    fn backward(&self, prep: &Prepared, goal: Option<usize>, k_max: usize, needed: Option<&[i64]>) -> Backward {
         let tol = self.params.stationarity_tolerance;
         match (prep, &self.graph) {
             (Prepared::Fast(rw), Some(g)) => Backward::Fast(fast::backward(
@@ -609,6 +626,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 k_max,
                 self.params.final_state == FinalState::Rewarded,
                 tol,
+                needed,
                 take(&self.pool_fast),
             )),
             (Prepared::Log(rw), _) => Backward::Log(log::backward(
@@ -645,7 +663,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                     counts_final,
                     per_slot,
                 };
-                fast::forward(&spec, rw, b, start, acc, record);
+                fast::forward(&spec, rw, b, start, start.dist.as_deref(), acc, record);
             }
             (Prepared::Log(rw), Backward::Log(b), _) => {
                 let spec = log::ForwardSpec {
@@ -672,7 +690,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     fn run_group(&self, prep: &Prepared, group: &Group) -> GroupResult {
         let n_slots = (self.features.kind() == FeatureKind::StateAction).then_some(self.dynamics.act_id.len());
         let mut acc = Accumulator::new(self.dynamics.n_states, n_slots);
-        let back = self.backward(prep, group.goal, group.k_max);
+        let back = self.backward(prep, group.goal, group.k_max, group.needed.as_deref());
         for start in &group.starts {
             self.forward(prep, &back, group.goal, start, &mut acc, None);
         }
@@ -848,10 +866,11 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             crate::error::check_non_negative("start weight", w)?;
         }
         let prep = self.prepare(theta)?;
-        let back = self.backward(&prep, goal, horizon);
+        let back = self.backward(&prep, goal, horizon, None);
         let start = Start {
             horizon,
             starts: starts.iter().map(|&(s, w)| (s.index(), w)).collect(),
+            dist: None,
         };
         let n_slots = (self.features.kind() == FeatureKind::StateAction).then_some(self.dynamics.act_id.len());
         let mut acc = Accumulator::new(n, n_slots);
@@ -871,10 +890,11 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         })?;
         let prep = self.prepare(theta)?;
         let goal = self.groups[info.group].goal;
-        let back = self.backward(&prep, goal, info.horizon);
+        let back = self.backward(&prep, goal, info.horizon, None);
         let start = Start {
             horizon: info.horizon,
             starts: vec![(info.start, 1.0)],
+            dist: None,
         };
         let n_slots = (self.features.kind() == FeatureKind::StateAction).then_some(self.dynamics.act_id.len());
         let mut acc = Accumulator::new(self.dynamics.n_states, n_slots);
@@ -907,7 +927,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             });
         }
         let prep = self.prepare(theta)?;
-        let back = self.backward(&prep, goal.map(StateId::index), k_max);
+        let back = self.backward(&prep, goal.map(StateId::index), k_max, None);
         Ok((0..=k_max)
             .map(|k| (0..n).map(|s| back.value(k, s)).collect())
             .collect())

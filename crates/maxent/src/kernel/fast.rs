@@ -79,6 +79,47 @@ impl FastBackward {
     }
 }
 
+/// Breadth-first distances (in steps) from `starts` along the edges of `g`, not leaving
+/// `goal`; `u32::MAX` where unreachable. A node at distance `d` has zero visitation before
+/// step `d`.
+pub(crate) fn distances(g: &Graph, starts: &[usize], goal: Option<usize>) -> Vec<u32> {
+    let mut dist = vec![u32::MAX; g.n_nodes];
+    let mut queue = std::collections::VecDeque::new();
+    for &s in starts {
+        if dist[s] == u32::MAX {
+            dist[s] = 0;
+            queue.push_back(s);
+        }
+    }
+    while let Some(s) = queue.pop_front() {
+        if Some(s) == goal {
+            continue;
+        }
+        for e in g.edges(s) {
+            let t = g.edge_next[e] as usize;
+            if dist[t] == u32::MAX {
+                dist[t] = dist[s] + 1;
+                queue.push_back(t);
+            }
+        }
+    }
+    dist
+}
+
+/// The largest number of steps to go at which each node's value is needed by a start
+/// group of horizon `h` and distances `dist`: `h − dist` (negative: never).
+pub(crate) fn slack(groups: &[(usize, &[u32])], n: usize) -> Vec<i64> {
+    let mut out = vec![-1i64; n];
+    for &(h, dist) in groups {
+        for (o, &d) in out.iter_mut().zip(dist) {
+            if d != u32::MAX {
+                *o = (*o).max(h as i64 - i64::from(d));
+            }
+        }
+    }
+    out
+}
+
 /// One node of a backward step.
 #[inline(always)]
 fn back_node(g: &Graph, rw: &FastRewards, prev: &[Ext], s: usize) -> (Ext, bool) {
@@ -161,14 +202,23 @@ fn abs_ln_approx(x: Ext) -> f64 {
     (f64::from(biased - 1023 + 256 * x.e) * std::f64::consts::LN_2).abs()
 }
 
-/// Whether the increments `cur / prev` agree along every edge (see
-/// [`crate::MaxEntParams::stationarity_tolerance`]); `hint` is where the last check failed,
-/// to start there.
-fn is_stationary(g: &Graph, prev: &[Ext], cur: &[Ext], goal: Option<usize>, tol: f64, hint: &mut usize) -> bool {
+/// Whether the increments `cur / prev` agree along every edge out of the `checked` nodes
+/// (see [`crate::MaxEntParams::stationarity_tolerance`]); `hint` is where the last check
+/// failed, to start there. The checked nodes are those needed at the next step; their
+/// successors are needed now, so the continuation of their values is exact.
+fn is_stationary(
+    g: &Graph,
+    prev: &[Ext],
+    cur: &[Ext],
+    goal: Option<usize>,
+    tol: f64,
+    checked: &dyn Fn(usize) -> bool,
+    hint: &mut usize,
+) -> bool {
     let n = g.n_nodes;
     for i in 0..n {
         let s = (*hint + i) % n;
-        if Some(s) == goal {
+        if Some(s) == goal || !checked(s) {
             continue;
         }
         let (cs, ps) = (cur[s], prev[s]);
@@ -206,9 +256,13 @@ pub(crate) fn backward(
     k_max: usize,
     rewarded_final: bool,
     tol: f64,
+    needed: Option<&[i64]>,
     mut buffer: Vec<Ext>,
 ) -> FastBackward {
     let n = g.n_nodes;
+    // with `needed`, node s is computed at step k only if k ≤ needed[s]: no demonstration
+    // can reach it with k steps to go, and no node that one can reach reads it
+    let is_needed = |s: usize, k: usize| needed.is_none_or(|x| x[s] >= k as i64);
     // rows 1..=k_max are all written below; only row 0 needs its values
     buffer.resize((k_max + 1) * n, Ext::ONE);
     buffer.truncate((k_max + 1) * n);
@@ -234,8 +288,10 @@ pub(crate) fn backward(
         let cur = &mut rest[..n];
         if !ratio.is_empty() {
             // stationary: every later policy equals the current one; carry the increments
-            for ((c, p), r) in cur.iter_mut().zip(prev).zip(&ratio) {
-                *c = p.mul(*r);
+            for (s, ((c, p), r)) in cur.iter_mut().zip(prev).zip(&ratio).enumerate() {
+                if is_needed(s, k) {
+                    *c = p.mul(*r);
+                }
             }
             continue;
         }
@@ -245,6 +301,9 @@ pub(crate) fn backward(
                 let s = base + i;
                 if Some(s) == goal {
                     *c = prev[s];
+                    continue;
+                }
+                if !is_needed(s, k) {
                     continue;
                 }
                 let (v, was_slow) = back_node(g, rw, prev, s);
@@ -262,7 +321,7 @@ pub(crate) fn backward(
         } else {
             body(0, cur)
         };
-        if tol >= 0.0 && k < k_max && is_stationary(g, prev, cur, goal, tol, &mut hint) {
+        if tol >= 0.0 && k < k_max && is_stationary(g, prev, cur, goal, tol, &|s| is_needed(s, k + 1), &mut hint) {
             out.stationary_at = Some(k);
             ratio = cur.iter().zip(prev).map(|(c, p)| c.div(*p)).collect();
         }
@@ -351,6 +410,7 @@ pub(crate) fn forward(
     rw: &FastRewards,
     back: &FastBackward,
     start: &Start,
+    dist: Option<&[u32]>,
     acc: &mut Accumulator,
     mut record: Option<&mut Vec<Vec<f64>>>,
 ) {
@@ -413,6 +473,10 @@ pub(crate) fn forward(
         let sweep = |base: usize, out: &mut [Ext], gout: &mut [Ext], vout: &mut [f64]| {
             for (i, ((o, go), v)) in out.iter_mut().zip(gout.iter_mut()).zip(vout.iter_mut()).enumerate() {
                 let s = base + i;
+                if dist.is_some_and(|d| d[s] > (t + 1) as u32) {
+                    // not reachable by step t + 1: α and g stay zero in both buffers
+                    continue;
+                }
                 let mut a = fwd_node(g, &rw.pw, gs_ref, s, alpha_ref[s].e);
                 if Some(s) == goal {
                     a = a.add(alpha_ref[s]);

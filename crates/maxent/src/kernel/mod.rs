@@ -31,6 +31,9 @@ pub(crate) struct Start {
     /// `(state, weight)`: weight = number of demonstrations starting there / all
     /// demonstrations.
     pub(crate) starts: Vec<(usize, f64)>,
+    /// Fast kernel: steps from the starts to each node (the node's visitation is zero
+    /// before), to skip unreached nodes.
+    pub(crate) dist: Option<Vec<u32>>,
 }
 
 /// What a forward pass adds up.

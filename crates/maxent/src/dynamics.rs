@@ -8,8 +8,11 @@ use hirl_mdp::{ActionId, Mdp, StateId};
 /// counts as certain.
 const PROB_EPS: f64 = 1e-12;
 
-/// Marks an edge that is not an action (the self-loop of a terminal state or the sink).
+/// Marks an edge that is not an action (the self-loop of a terminal state or the sink, or
+/// padding).
 pub(crate) const NO_ACTION: u32 = u32::MAX;
+/// Marks a predecessor entry that is padding.
+pub(crate) const NO_EDGE: u32 = u32::MAX;
 
 /// The dynamics of a model as flat arrays. States are `0..n_states`; index `n_states` is
 /// the *sink* that a `done` transition leads to (the episode has ended).
@@ -120,7 +123,9 @@ impl Dynamics {
 /// The successor graph of deterministic dynamics, for the fast kernel: one entry per
 /// state `0..=n_states` (the sink last). Terminal states and the sink have a single
 /// self-loop of weight 1 (value fixed at 0); with state features, actions of a state that
-/// lead to the same successor are merged into one edge of weight = their number.
+/// lead to the same successor are merged into one edge of weight = their number. Every
+/// edge and predecessor list has an even length (padded with a self-loop of weight 0), so
+/// that the kernels sum in pairs without a remainder.
 #[derive(Debug, Clone)]
 pub(crate) struct Graph {
     pub(crate) n_nodes: usize,
@@ -186,21 +191,33 @@ impl Graph {
                     }
                 }
             }
+            if (g.edge_next.len() - *g.edge_start.last().unwrap_or(&0) as usize) % 2 == 1 {
+                // pad to an even count with a self-loop of weight 0 (the kernels sum pairs)
+                g.edge_next.push(s as u32);
+                g.edge_mult.push(0.0);
+                g.edge_slot.push(NO_ACTION);
+            }
             g.edge_start.push(g.edge_next.len() as u32);
         }
         // incoming edges, by a counting sort on the target that keeps source order
+        // (padding edges, of weight 0, are no one's predecessors)
         let mut count = vec![0u32; n_nodes + 1];
-        for &t in &g.edge_next {
-            count[t as usize + 1] += 1;
+        for (&t, &m) in g.edge_next.iter().zip(&g.edge_mult) {
+            if m != 0.0 {
+                count[t as usize + 1] += 1;
+            }
         }
         for i in 0..n_nodes {
             count[i + 1] += count[i];
         }
         let mut fill = count.clone();
-        g.pred_src = vec![0; g.edge_next.len()];
-        g.pred_edge = vec![0; g.edge_next.len()];
+        g.pred_src = vec![0; count[n_nodes] as usize];
+        g.pred_edge = vec![0; count[n_nodes] as usize];
         for s in 0..n_nodes {
             for e in g.edge_start[s] as usize..g.edge_start[s + 1] as usize {
+                if g.edge_mult[e] == 0.0 {
+                    continue;
+                }
                 let t = g.edge_next[e] as usize;
                 let at = fill[t] as usize;
                 g.pred_src[at] = s as u32;
@@ -208,8 +225,31 @@ impl Graph {
                 fill[t] += 1;
             }
         }
-        g.pred_start = count;
+        // pad every list to an even length with the node itself through an edge of weight 0
+        let (mut start, mut src, mut edge) = (vec![0u32], Vec::new(), Vec::new());
+        for t in 0..n_nodes {
+            let range = count[t] as usize..count[t + 1] as usize;
+            src.extend_from_slice(&g.pred_src[range.clone()]);
+            edge.extend_from_slice(&g.pred_edge[range.clone()]);
+            if range.len() % 2 == 1 {
+                src.push(t as u32);
+                edge.push(NO_EDGE);
+            }
+            start.push(src.len() as u32);
+        }
+        g.pred_start = start;
+        g.pred_src = src;
+        g.pred_edge = edge;
         g
+    }
+
+    /// The weight of predecessor entry `j` given the edge weights `w` (0 for padding).
+    #[inline]
+    pub(crate) fn pred_weight(&self, w: &[f64], j: usize) -> f64 {
+        match self.pred_edge[j] {
+            NO_EDGE => 0.0,
+            e => w[e as usize],
+        }
     }
 
     #[inline]
@@ -241,12 +281,16 @@ mod tests {
         assert_eq!(g.n_nodes, 3);
         assert_eq!(&g.edge_next[g.edges(0)], &[0, 1]);
         assert_eq!(&g.edge_mult[g.edges(0)], &[2.0, 1.0]);
-        assert_eq!(&g.edge_next[g.edges(1)], &[1], "terminal self-loop");
-        assert_eq!(&g.edge_next[g.edges(2)], &[2], "sink self-loop");
+        assert_eq!(&g.edge_next[g.edges(1)], &[1, 1], "terminal self-loop, padded");
+        assert_eq!(&g.edge_mult[g.edges(1)], &[1.0, 0.0]);
+        assert_eq!(&g.edge_next[g.edges(2)], &[2, 2], "sink self-loop, padded");
         let into_1: Vec<u32> = g.preds(1).map(|j| g.pred_src[j]).collect();
-        assert_eq!(into_1, vec![0, 1]);
+        assert_eq!(into_1, vec![0, 1], "the padding of 1's own list is no predecessor");
+        let into_2: Vec<u32> = g.preds(2).map(|j| g.pred_src[j]).collect();
+        assert_eq!(into_2, vec![2, 2], "the sink's own loop and its padding");
+        assert_eq!(g.pred_weight(&g.edge_mult, g.preds(2).end - 1), 0.0);
         let ga = Graph::build(&d, FeatureKind::StateAction);
-        assert_eq!(ga.edges(0).len(), 3);
+        assert_eq!(ga.edges(0).len(), 4, "three actions, padded");
     }
 
     #[test]

@@ -597,7 +597,9 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                         .flat_map(|s| g.edges(s).map(move |e| (s, e)))
                         .map(|(s, e)| {
                             let slot = g.edge_slot[e];
-                            if slot == NO_ACTION {
+                            if g.edge_mult[e] == 0.0 {
+                                0.0 // padding
+                            } else if slot == NO_ACTION {
                                 1.0
                             } else {
                                 (slot_reward(s, slot as usize) - best[s]).exp()

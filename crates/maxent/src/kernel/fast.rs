@@ -33,15 +33,22 @@ use rayon::prelude::*;
 const Z_MIN: f64 = f64::from_bits(((1023 - 256) as u64) << 52);
 const Z_MAX: f64 = f64::from_bits(((1023 + 760) as u64) << 52);
 
+/// One edge as the kernels read it: where it leads (or comes from) and its weight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Link {
+    pub(crate) w: f64,
+    pub(crate) node: u32,
+}
+
 /// Rewards of one weight vector laid out for the kernel.
 #[derive(Debug, Clone)]
 pub(crate) struct FastRewards {
     /// `e^{r̄(s)}` per node (1 for terminal states and the sink).
     pub(crate) mu: Vec<Ext>,
-    /// Edge weights.
-    pub(crate) w: Vec<f64>,
-    /// Edge weights in predecessor order.
-    pub(crate) pw: Vec<f64>,
+    /// Out-edges in edge order: successor and weight.
+    pub(crate) out: Vec<Link>,
+    /// In-edges in predecessor order: source and weight.
+    pub(crate) inc: Vec<Link>,
 }
 
 impl FastRewards {
@@ -51,9 +58,45 @@ impl FastRewards {
         let mu = (0..n)
             .map(|s| Ext::from_ln(if fixed[s] { 0.0 } else { best[s] }))
             .collect();
-        let pw = graph.pred_edge.iter().map(|&e| w[e as usize]).collect();
-        Self { mu, w, pw }
+        let out = graph
+            .edge_next
+            .iter()
+            .zip(&w)
+            .map(|(&node, &w)| Link { w, node })
+            .collect();
+        let inc = (0..graph.pred_src.len())
+            .map(|j| Link {
+                w: graph.pred_weight(&w, j),
+                node: graph.pred_src[j],
+            })
+            .collect();
+        Self { mu, out, inc }
     }
+}
+
+/// `Σ w x` over `links` (even in number) of the values `xs`, aligned to band `e0`: the
+/// sum's mantissa relative to `2^(256 e0)`. A term in another band is scaled by an exact
+/// power of two; one more than 768 binary orders below `e0` is dropped; one 3 or more
+/// bands above makes the sum NaN (the caller then takes its slow path).
+#[inline(always)]
+fn banded_sum(links: &[Link], xs: &[Ext], e0: i32) -> f64 {
+    let (mut a0, mut a1, mut b) = (0.0, 0.0, 0.0);
+    for pair in links.chunks_exact(2) {
+        let (l0, l1) = (pair[0], pair[1]);
+        let (q0, q1) = (xs[l0.node as usize], xs[l1.node as usize]);
+        let (t0, t1) = (l0.w * q0.m, l1.w * q1.m);
+        if q0.e == e0 {
+            a0 += t0;
+        } else {
+            b += t0 * band_factor(q0.e - e0);
+        }
+        if q1.e == e0 {
+            a1 += t1;
+        } else {
+            b += t1 * band_factor(q1.e - e0);
+        }
+    }
+    (a0 + a1) + b
 }
 
 /// The values `E_k` for `k = 0..=k_max`, node-major per `k`.
@@ -120,54 +163,20 @@ pub(crate) fn slack(groups: &[(usize, &[u32])], n: usize) -> Vec<i64> {
     out
 }
 
-/// One node of a backward step.
+/// One node of a backward step, from its out-links and `E_{k−1}`; `None` when the fast
+/// sum is out of range (the caller takes the slow path).
 #[inline(always)]
-fn back_node(g: &Graph, rw: &FastRewards, prev: &[Ext], s: usize) -> (Ext, bool) {
-    let e0 = prev[s].e;
-    let (mut a0, mut a1, mut b) = (0.0, 0.0, 0.0);
-    let edges = g.edges(s);
-    let next = &g.edge_next[edges.clone()];
-    let w = &rw.w[edges];
-    let mut pairs = next.chunks_exact(2).zip(w.chunks_exact(2));
-    for (n2, w2) in &mut pairs {
-        let (q0, q1) = (prev[n2[0] as usize], prev[n2[1] as usize]);
-        let (t0, t1) = (w2[0] * q0.m, w2[1] * q1.m);
-        if q0.e == e0 {
-            a0 += t0;
-        } else {
-            b += t0 * band_factor(q0.e - e0);
-        }
-        if q1.e == e0 {
-            a1 += t1;
-        } else {
-            b += t1 * band_factor(q1.e - e0);
-        }
-    }
-    if next.len() % 2 == 1 {
-        let q = prev[next[next.len() - 1] as usize];
-        let t = w[w.len() - 1] * q.m;
-        if q.e == e0 {
-            a0 += t;
-        } else {
-            b += t * band_factor(q.e - e0);
-        }
-    }
-    let z = (a0 + a1) + b;
-    let mu = rw.mu[s];
-    if (Z_MIN..Z_MAX).contains(&z) {
-        (Ext::normalize(z * mu.m, e0 + mu.e), false)
-    } else {
-        (back_node_slow(g, rw, prev, s), true)
-    }
+fn back_node(links: &[Link], mu: Ext, prev: &[Ext], e0: i32) -> Option<Ext> {
+    let z = banded_sum(links, prev, e0);
+    (Z_MIN..Z_MAX).contains(&z).then(|| Ext::normalize(z * mu.m, e0 + mu.e))
 }
 
 /// One node of a backward step, aligned to the largest band among its terms (a term more
 /// than 768 binary orders below it is dropped); in log space relative to that band when
 /// even the largest terms are tiny (state-action weights below `2^-400`).
 #[cold]
-fn back_node_slow(g: &Graph, rw: &FastRewards, prev: &[Ext], s: usize) -> Ext {
-    let terms = g.edges(s).map(|e| (rw.w[e], prev[g.edge_next[e] as usize]));
-    aligned_sum(terms).mul(rw.mu[s])
+fn back_node_slow(links: &[Link], mu: Ext, prev: &[Ext]) -> Ext {
+    aligned_sum(links.iter().map(|l| (l.w, prev[l.node as usize]))).mul(mu)
 }
 
 /// `Σ w_j x_j` of non-negative weights and [`Ext`] values whose mantissas are at least 1
@@ -297,18 +306,26 @@ pub(crate) fn backward(
         }
         let body = |base: usize, part: &mut [Ext]| -> usize {
             let mut slow = 0;
-            for (i, c) in part.iter_mut().enumerate() {
+            let range = base..base + part.len();
+            let starts = g.edge_start[range.start..=range.end].windows(2);
+            let nodes = prev[range.clone()].iter().zip(&rw.mu[range.clone()]).zip(starts);
+            for (i, (c, ((own, mu), ends))) in part.iter_mut().zip(nodes).enumerate() {
                 let s = base + i;
                 if Some(s) == goal {
-                    *c = prev[s];
+                    *c = *own;
                     continue;
                 }
                 if !is_needed(s, k) {
                     continue;
                 }
-                let (v, was_slow) = back_node(g, rw, prev, s);
-                *c = v;
-                slow += usize::from(was_slow);
+                let links = &rw.out[ends[0] as usize..ends[1] as usize];
+                *c = match back_node(links, *mu, prev, own.e) {
+                    Some(v) => v,
+                    None => {
+                        slow += 1;
+                        back_node_slow(links, *mu, prev)
+                    }
+                };
             }
             slow
         };
@@ -329,57 +346,30 @@ pub(crate) fn backward(
     out
 }
 
-/// One node of a forward step: `Σ_{e into s} w_e g(source_e)` aligned to band `e0`.
+/// One node of a forward step: `α = Σ_{e into s} w_e g(source_e)` from its in-links, as an
+/// unnormalised `(mantissa, band)` (mantissa below `2^760`), the sum aligned to band `e0`.
 #[inline(always)]
-fn fwd_node(g: &Graph, pw: &[f64], gs: &[Ext], s: usize, e0: i32) -> Ext {
-    let preds = g.preds(s);
-    let src = &g.pred_src[preds.clone()];
-    let w = &pw[preds];
-    let (mut a0, mut a1, mut b) = (0.0, 0.0, 0.0);
-    let mut pairs = src.chunks_exact(2).zip(w.chunks_exact(2));
-    for (s2, w2) in &mut pairs {
-        let (q0, q1) = (gs[s2[0] as usize], gs[s2[1] as usize]);
-        let (t0, t1) = (w2[0] * q0.m, w2[1] * q1.m);
-        if q0.e == e0 {
-            a0 += t0;
-        } else {
-            b += t0 * band_factor(q0.e - e0);
-        }
-        if q1.e == e0 {
-            a1 += t1;
-        } else {
-            b += t1 * band_factor(q1.e - e0);
-        }
-    }
-    if src.len() % 2 == 1 {
-        let q = gs[src[src.len() - 1] as usize];
-        let t = w[w.len() - 1] * q.m;
-        if q.e == e0 {
-            a0 += t;
-        } else {
-            b += t * band_factor(q.e - e0);
-        }
-    }
-    let z = (a0 + a1) + b;
-    if (Z_MIN..Z_MAX).contains(&z) {
-        Ext::normalize(z, e0)
-    } else if z == 0.0 && e0 == ZERO_BAND {
-        Ext::ZERO
+fn fwd_node(links: &[Link], gs: &[Ext], e0: i32) -> (f64, i32) {
+    let z = banded_sum(links, gs, e0);
+    if (Z_MIN..Z_MAX).contains(&z) || (z == 0.0 && e0 == ZERO_BAND) {
+        (z, e0)
     } else {
-        fwd_node_slow(g, pw, gs, s)
+        let a = fwd_node_slow(links, gs);
+        (a.m, a.e)
     }
 }
 
 #[cold]
-fn fwd_node_slow(g: &Graph, pw: &[f64], gs: &[Ext], s: usize) -> Ext {
-    aligned_sum(g.preds(s).map(|j| (pw[j], gs[g.pred_src[j] as usize])))
+fn fwd_node_slow(links: &[Link], gs: &[Ext]) -> Ext {
+    aligned_sum(links.iter().map(|l| (l.w, gs[l.node as usize])))
 }
 
-/// `D = α E` as a double, from unnormalised `α` (mantissa below `2^512`); below `2^-512`
-/// it counts as zero.
+/// `D = α E` as a double, from `α = m · 2^(256 e)` (`m` below `2^760`) and `E`; a
+/// density more than 768 binary orders below the product of the mantissas counts as zero
+/// (below `2^-8` of `2^-760`, far below any tolerance).
 #[inline(always)]
-fn density(alpha: Ext, e: Ext) -> f64 {
-    alpha.m * e.m * band_factor(alpha.e + e.e)
+fn density(m: f64, e: i32, value: Ext) -> f64 {
+    m * value.m * band_factor(e + value.e)
 }
 
 /// What one forward pass needs besides the rewards.
@@ -420,38 +410,40 @@ pub(crate) fn forward(
     let goal = spec.goal;
     let parallel = n >= PARALLEL_MIN_STATES;
     let chunk = chunk_len(n);
-    let mut alpha = vec![Ext::ZERO; n];
-    let mut next_alpha = vec![Ext::ZERO; n];
+    // g = μ α (normalised) per node; α itself is only needed at the goal, which keeps its
+    // mass (α accumulates there) and passes none on (g = 0)
     let mut gs = vec![Ext::ZERO; n];
     let mut next_gs = vec![Ext::ZERO; n];
     let mut vis = vec![0.0; n];
+    let mut alpha_goal = Ext::ZERO;
     let counts = |t: usize| t < h || spec.counts_final;
-    // g = μ α, unnormalised; zero at the goal, whose mass only stays
-    let g_of = |s: usize, a: Ext| -> Ext {
-        if Some(s) == goal {
-            Ext::ZERO
-        } else {
-            Ext {
-                m: rw.mu[s].m * a.m,
-                e: rw.mu[s].e + a.e,
-            }
-        }
+    // whose visitation counts: live nodes other than the goal
+    let counted_node: Vec<bool> = (0..n).map(|s| spec.live[s] && Some(s) != goal).collect();
+    // the first step at which each node can hold mass
+    let reach_at: Vec<u32> = match dist {
+        Some(d) => d.to_vec(),
+        None => vec![0; n],
     };
     let e_h = back.at(h);
+    let mut alpha0 = vec![Ext::ZERO; n];
     for &(s, weight) in &start.starts {
-        alpha[s] = alpha[s].add(Ext::from_f64(weight).div(e_h[s]));
+        alpha0[s] = alpha0[s].add(Ext::from_f64(weight).div(e_h[s]));
     }
-    for (s, a) in alpha.iter().enumerate() {
-        if !a.is_zero() {
-            if counts(0) && spec.live[s] && Some(s) != goal {
-                vis[s] += density(*a, e_h[s]);
-            }
-            gs[s] = g_of(s, *a);
+    for s in 0..n {
+        if counts(0) && counted_node[s] {
+            vis[s] += density(alpha0[s].m, alpha0[s].e, e_h[s]);
         }
+        gs[s] = rw.mu[s].mul(alpha0[s]);
+    }
+    if let Some(gl) = goal {
+        alpha_goal = alpha0[gl];
+        gs[gl] = Ext::ZERO;
     }
     if let Some(rec) = record.as_deref_mut() {
-        rec.push(alpha.iter().zip(e_h).map(|(a, e)| density(*a, *e)).collect());
+        rec.push(alpha0.iter().zip(e_h).map(|(a, e)| density(a.m, a.e, *e)).collect());
     }
+    drop(alpha0);
+    let mut row: Vec<f64> = Vec::new();
     for t in 0..h {
         let k = h - t;
         let e_next = back.at(k - 1);
@@ -463,49 +455,68 @@ pub(crate) fn forward(
                 for e in g.edges(s) {
                     let slot = g.edge_slot[e];
                     if slot != NO_ACTION {
-                        slots[slot as usize] += density(gs[s], e_next[g.edge_next[e] as usize]) * rw.w[e];
+                        let q = gs[s];
+                        slots[slot as usize] += density(q.m, q.e, e_next[g.edge_next[e] as usize]) * rw.out[e].w;
                     }
                 }
             }
         }
         let counted = counts(t + 1);
-        let (alpha_ref, gs_ref) = (&alpha, &gs);
-        let sweep = |base: usize, out: &mut [Ext], gout: &mut [Ext], vout: &mut [f64]| {
-            for (i, ((o, go), v)) in out.iter_mut().zip(gout.iter_mut()).zip(vout.iter_mut()).enumerate() {
-                let s = base + i;
-                if dist.is_some_and(|d| d[s] > (t + 1) as u32) {
-                    // not reachable by step t + 1: α and g stay zero in both buffers
+        let reach = (t + 1) as u32;
+        let recording = record.is_some();
+        if recording {
+            row.clear();
+            row.resize(n, 0.0);
+        }
+        let gs_ref = &gs;
+        let sweep = |base: usize, gout: &mut [Ext], vout: &mut [f64], rout: &mut [f64]| {
+            let range = base..base + gout.len();
+            let starts = g.pred_start[range.start..=range.end].windows(2);
+            let nodes = gs_ref[range.clone()]
+                .iter()
+                .zip(&e_next[range.clone()])
+                .zip(&rw.mu[range.clone()])
+                .zip(&counted_node[range.clone()])
+                .zip(&reach_at[range.clone()])
+                .zip(starts);
+            for (i, (((((own, e), mu), &c), &first), ends)) in nodes.enumerate() {
+                if first > reach {
+                    // not reachable by step t + 1: g stays zero in both buffers
                     continue;
                 }
-                let mut a = fwd_node(g, &rw.pw, gs_ref, s, alpha_ref[s].e);
-                if Some(s) == goal {
-                    a = a.add(alpha_ref[s]);
+                let (m, band) = fwd_node(&rw.inc[ends[0] as usize..ends[1] as usize], gs_ref, own.e);
+                let d = density(m, band, *e);
+                if counted && c {
+                    vout[i] += d;
                 }
-                *o = a;
-                if a.is_zero() {
-                    *go = Ext::ZERO;
-                    continue;
+                if let Some(r) = rout.get_mut(i) {
+                    *r = d;
                 }
-                if counted && spec.live[s] && Some(s) != goal {
-                    *v += density(a, e_next[s]);
-                }
-                *go = g_of(s, a);
+                gout[i] = Ext::normalize(mu.m * m, mu.e + band);
             }
         };
-        if parallel {
-            next_alpha
+        let no_row: &mut [f64] = &mut [];
+        if parallel && !recording {
+            next_gs
                 .par_chunks_mut(chunk)
-                .zip(next_gs.par_chunks_mut(chunk))
                 .zip(vis.par_chunks_mut(chunk))
                 .enumerate()
-                .for_each(|(c, ((o, go), v))| sweep(c * chunk, o, go, v));
+                .for_each(|(c, (go, v))| sweep(c * chunk, go, v, &mut []));
         } else {
-            sweep(0, &mut next_alpha, &mut next_gs, &mut vis);
+            sweep(0, &mut next_gs, &mut vis, if recording { &mut row } else { no_row });
         }
-        std::mem::swap(&mut alpha, &mut next_alpha);
+        if let Some(gl) = goal {
+            // the goal keeps its mass and passes none on
+            let (m, band) = fwd_node(&rw.inc[g.preds(gl)], &gs, alpha_goal.e);
+            alpha_goal = Ext::normalize(m, band).add(alpha_goal);
+            next_gs[gl] = Ext::ZERO;
+            if recording {
+                row[gl] = density(alpha_goal.m, alpha_goal.e, e_next[gl]);
+            }
+        }
         std::mem::swap(&mut gs, &mut next_gs);
         if let Some(rec) = record.as_deref_mut() {
-            rec.push(alpha.iter().zip(e_next).map(|(a, e)| density(*a, *e)).collect());
+            rec.push(row.clone());
         }
     }
     for (a, v) in acc.visitation.iter_mut().zip(&vis) {

@@ -63,12 +63,17 @@ impl FinalState {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Kernel {
     /// The fast kernel when it applies (deterministic dynamics, discount 1), the log-space
-    /// kernel otherwise.
+    /// kernel otherwise. The fast kernel runs in plain doubles with a power-of-two scale per
+    /// step while the values of a step span less than about 1 000 nats, and in
+    /// extended-range numbers otherwise; both give the same numbers to rounding.
     #[default]
     Auto,
     /// Always the log-space kernel (any dynamics, any discount); for checking the fast
     /// one.
     LogSpace,
+    /// The fast kernel's extended-range form alone, without its plain-double path; for
+    /// checking that path.
+    Extended,
 }
 
 /// Parameters of the MaxEnt recursion. Checked by [`MaxEntParams::check`] before any

@@ -8,6 +8,7 @@ use crate::ext::Ext;
 use crate::features::{FeatureKind, Features};
 use crate::kernel::fast::{self, FastBackward, FastRewards};
 use crate::kernel::log::{self, LogBackward, LogRewards};
+use crate::kernel::plain::{self, PlainBackward, PlainRewards};
 use crate::kernel::{Accumulator, Start};
 use crate::params::{FinalState, Kernel, Lengths, MaxEntParams};
 use hirl_mdp::{ActionId, Mdp, StateId};
@@ -107,11 +108,13 @@ pub struct Distributions {
 
 /// Per weight vector, the rewards laid out for the kernel that runs.
 enum Prepared {
-    Fast(FastRewards),
+    /// The fast kernel: extended-range rewards, and the plain-double ones when they fit.
+    Fast(FastRewards, Option<PlainRewards>),
     Log(LogRewards),
 }
 
 enum Backward {
+    Plain(PlainBackward),
     Fast(FastBackward),
     Log(LogBackward),
 }
@@ -119,6 +122,7 @@ enum Backward {
 impl Backward {
     fn value(&self, k: usize, s: usize) -> f64 {
         match self {
+            Backward::Plain(b) => b.value(k, s),
             Backward::Fast(b) => b.value(k, s),
             Backward::Log(b) => b.value(k, s),
         }
@@ -126,6 +130,7 @@ impl Backward {
 
     fn stationary_at(&self) -> Option<usize> {
         match self {
+            Backward::Plain(b) => b.stationary_at,
             Backward::Fast(b) => b.stationary_at,
             Backward::Log(b) => b.stationary_at,
         }
@@ -173,6 +178,7 @@ pub struct MaxEntProblem<'a, M: Mdp + ?Sized> {
     /// Value histories of finished passes, reused by the next ones (no allocation and no
     /// page faults per evaluation).
     pool_fast: Mutex<Vec<Vec<Ext>>>,
+    pool_plain: Mutex<Vec<Vec<f64>>>,
     pool_log: Mutex<Vec<Vec<f64>>>,
 }
 
@@ -246,7 +252,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             return Err(MaxEntError::NoDemonstrations);
         }
         let dynamics = Dynamics::compile(model);
-        let fast = params.kernel == Kernel::Auto && dynamics.deterministic && params.discount == 1.0;
+        let fast = params.kernel != Kernel::LogSpace && dynamics.deterministic && params.discount == 1.0;
         let graph = fast.then(|| Graph::build(&dynamics, features.kind()));
         let mut fixed_nodes = dynamics.terminal.clone();
         fixed_nodes.push(true);
@@ -262,6 +268,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             demos: Vec::with_capacity(demos.len()),
             groups: Vec::new(),
             pool_fast: Mutex::new(Vec::new()),
+            pool_plain: Mutex::new(Vec::new()),
             pool_log: Mutex::new(Vec::new()),
         };
         let weight = 1.0 / demos.len() as f64;
@@ -592,24 +599,34 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                         best[s] = 0.0;
                     }
                 }
-                let w = if sa {
-                    (0..g.n_nodes)
-                        .flat_map(|s| g.edges(s).map(move |e| (s, e)))
-                        .map(|(s, e)| {
-                            let slot = g.edge_slot[e];
-                            if g.edge_mult[e] == 0.0 {
-                                0.0 // padding
-                            } else if slot == NO_ACTION {
-                                1.0
-                            } else {
-                                (slot_reward(s, slot as usize) - best[s]).exp()
-                            }
-                        })
-                        .collect()
+                // ln w_e: e^{r(s,a) − r̄(s)} for state-action rewards, the multiplicity of a
+                // merged edge for state rewards; −∞ for padding
+                let ln_w: Vec<f64> = (0..g.n_nodes)
+                    .flat_map(|s| g.edges(s).map(move |e| (s, e)))
+                    .map(|(s, e)| {
+                        let slot = g.edge_slot[e];
+                        if g.edge_mult[e] == 0.0 {
+                            f64::NEG_INFINITY
+                        } else if sa && slot != NO_ACTION {
+                            slot_reward(s, slot as usize) - best[s]
+                        } else {
+                            g.edge_mult[e].ln()
+                        }
+                    })
+                    .collect();
+                let w: Vec<f64> = if sa {
+                    ln_w.iter().map(|x| x.exp()).collect()
                 } else {
                     g.edge_mult.clone()
                 };
-                Prepared::Fast(FastRewards::new(g, &self.fixed_nodes, &best, w))
+                let ext = FastRewards::new(g, &self.fixed_nodes, &best, w, ln_w);
+                let plain = (self.params.kernel == Kernel::Auto)
+                    .then(|| {
+                        let rewarded = (self.params.final_state == FinalState::Rewarded).then_some(rows.as_slice());
+                        PlainRewards::new(g, &self.fixed_nodes, &best, &ext.out, &ext.inc, rewarded)
+                    })
+                    .flatten();
+                Prepared::Fast(ext, plain)
             }
             None => Prepared::Log(log_rewards(d, self.features.kind(), &rows, self.params.final_state)),
         })
@@ -620,17 +637,27 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     fn backward(&self, prep: &Prepared, goal: Option<usize>, k_max: usize, needed: Option<&[i64]>) -> Backward {
         let tol = self.params.stationarity_tolerance;
         match (prep, &self.graph) {
-            (Prepared::Fast(rw), Some(g)) => Backward::Fast(fast::backward(
-                g,
-                rw,
-                &self.fixed_nodes,
-                goal,
-                k_max,
-                self.params.final_state == FinalState::Rewarded,
-                tol,
-                needed,
-                take(&self.pool_fast),
-            )),
+            (Prepared::Fast(rw, plain), Some(g)) => {
+                if let Some(prw) = plain {
+                    let buffer = take(&self.pool_plain);
+                    match plain::backward(g, prw, &self.fixed_nodes, goal, k_max, tol, needed, buffer) {
+                        Ok(b) => return Backward::Plain(b),
+                        // a step's values spread too far for doubles: the extended kernel
+                        Err(buffer) => give(&self.pool_plain, buffer),
+                    }
+                }
+                Backward::Fast(fast::backward(
+                    g,
+                    rw,
+                    &self.fixed_nodes,
+                    goal,
+                    k_max,
+                    self.params.final_state == FinalState::Rewarded,
+                    tol,
+                    needed,
+                    take(&self.pool_fast),
+                ))
+            }
             (Prepared::Log(rw), _) => Backward::Log(log::backward(
                 &self.dynamics,
                 rw,
@@ -640,7 +667,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 tol,
                 take(&self.pool_log),
             )),
-            (Prepared::Fast(_), None) => unreachable!("fast rewards are prepared only with a graph"),
+            (Prepared::Fast(..), None) => unreachable!("fast rewards are prepared only with a graph"),
         }
     }
 
@@ -657,7 +684,17 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         let counts_final = self.params.final_state.counts_final();
         let per_slot = self.features.kind() == FeatureKind::StateAction;
         match (prep, back, &self.graph) {
-            (Prepared::Fast(rw), Backward::Fast(b), Some(graph)) => {
+            (Prepared::Fast(_, Some(rw)), Backward::Plain(b), Some(graph)) => {
+                let spec = plain::ForwardSpec {
+                    graph,
+                    live: &self.live_nodes,
+                    goal,
+                    counts_final,
+                    per_slot,
+                };
+                plain::forward(&spec, rw, b, start, start.dist.as_deref(), acc, record);
+            }
+            (Prepared::Fast(rw, _), Backward::Fast(b), Some(graph)) => {
                 let spec = fast::ForwardSpec {
                     graph,
                     live: &self.live_nodes,
@@ -684,6 +721,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     /// Returns the history of `back` to the pool.
     fn recycle(&self, back: Backward) {
         match back {
+            Backward::Plain(b) => give(&self.pool_plain, b.values),
             Backward::Fast(b) => give(&self.pool_fast, b.values),
             Backward::Log(b) => give(&self.pool_log, b.values),
         }

@@ -118,10 +118,13 @@ fn on_deterministic_dynamics_it_is_the_maximum_entropy_path_distribution() {
         } else {
             Features::state(n, k, random_features(n, k, seed)).unwrap()
         };
-        let theta = random_theta(k, seed);
+        // unit weights, and weights so large that state-action rewards of one state lie
+        // hundreds of nats apart (the extended-range path, with weights below a double)
+        let scale = if seed % 4 == 3 { 300.0 } else { 1.0 };
+        let theta: Vec<f64> = random_theta(k, seed).iter().map(|w| w * scale).collect();
         let params = MaxEntParams::new(h).lengths(Lengths::PerDemonstration);
-        let demos = sampled_demos(&model, &features, &theta, &params, None, 4, seed);
-        for kernel in [Kernel::Auto, Kernel::LogSpace] {
+        let demos = sampled_demos(&model, &features, &random_theta(k, seed), &params, None, 4, seed);
+        for kernel in [Kernel::Auto, Kernel::Extended, Kernel::LogSpace] {
             let problem = MaxEntProblem::new(&model, &features, &demos, &params.clone().kernel(kernel)).unwrap();
             let eval = problem.evaluate(&theta).unwrap();
             let mut expected = vec![0.0; k];
@@ -154,7 +157,8 @@ fn on_deterministic_dynamics_it_is_the_maximum_entropy_path_distribution() {
     }
 }
 
-/// Every quantity of an evaluation, both kernels.
+/// Every quantity of an evaluation: the fast kernel (plain doubles when the values fit,
+/// else extended range), its extended-range form alone, and the log-space kernel.
 fn assert_kernels_agree<M: Mdp>(
     model: &M,
     features: &Features,
@@ -163,10 +167,18 @@ fn assert_kernels_agree<M: Mdp>(
     theta: &[f64],
     tag: &str,
 ) {
-    let fast = MaxEntProblem::new(model, features, demos, &params.clone().kernel(Kernel::Auto)).unwrap();
     let slow = MaxEntProblem::new(model, features, demos, &params.clone().kernel(Kernel::LogSpace)).unwrap();
-    assert!(fast.uses_fast_kernel() && !slow.uses_fast_kernel(), "{tag}");
-    let (a, b) = (fast.evaluate(theta).unwrap(), slow.evaluate(theta).unwrap());
+    assert!(!slow.uses_fast_kernel(), "{tag}");
+    let b = slow.evaluate(theta).unwrap();
+    for kernel in [Kernel::Auto, Kernel::Extended] {
+        let fast = MaxEntProblem::new(model, features, demos, &params.clone().kernel(kernel)).unwrap();
+        assert!(fast.uses_fast_kernel(), "{tag}");
+        let a = fast.evaluate(theta).unwrap();
+        assert_evaluations_agree(&a, &b, &format!("{tag} {kernel:?}"));
+    }
+}
+
+fn assert_evaluations_agree(a: &hirl_maxent::Evaluation, b: &hirl_maxent::Evaluation, tag: &str) {
     assert!(
         close(a.log_likelihood, b.log_likelihood, 1e-11),
         "{tag}: {} vs {}",
@@ -197,8 +209,10 @@ fn the_fast_kernel_agrees_with_the_log_space_kernel() {
         } else {
             Features::state(n, k, random_features(n, k, seed)).unwrap()
         };
-        // large weights: values spread over many nats, bands of the fast kernel differ
-        let theta: Vec<f64> = random_theta(k, seed).iter().map(|w| w * 40.0).collect();
+        // small weights (the plain-double path) and large ones (values spread over
+        // thousands of nats: the extended-range path)
+        let scale = if seed % 2 == 0 { 1.0 } else { 400.0 };
+        let theta: Vec<f64> = random_theta(k, seed).iter().map(|w| w * scale).collect();
         let final_state = match (state_action, seed % 3) {
             (true, _) => FinalState::Excluded,
             (false, 0) => FinalState::Rewarded,

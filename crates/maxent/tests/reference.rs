@@ -15,7 +15,7 @@ fn check_kernel(kernel: Kernel) {
     let reference = p.reference.clone().unwrap();
     let params = p.params().kernel(kernel);
     let problem = MaxEntProblem::new(&p.model, &p.features, &p.demonstrations, &params).unwrap();
-    assert_eq!(problem.uses_fast_kernel(), kernel == Kernel::Auto);
+    assert_eq!(problem.uses_fast_kernel(), kernel != Kernel::LogSpace);
     let k = p.features.n_features();
     let at0 = problem.evaluate(&vec![0.0; k]).unwrap();
     for (i, (g, r)) in at0.gradient.iter().zip(&reference.grad_at_w0).enumerate() {
@@ -42,6 +42,11 @@ fn check_kernel(kernel: Kernel) {
 #[test]
 fn fast_kernel_reproduces_the_reference_gradient_and_weights() {
     check_kernel(Kernel::Auto);
+}
+
+#[test]
+fn extended_range_kernel_reproduces_the_reference_gradient_and_weights() {
+    check_kernel(Kernel::Extended);
 }
 
 #[test]

@@ -22,7 +22,7 @@
 //! moves by more than 256 binary orders in one step). Terminal states, the sink and the
 //! goal of a goal-conditioned group keep `E = 1` (`V = 0`).
 
-use super::{Accumulator, CHUNK, PARALLEL_MIN_STATES, Start, log_sum_exp};
+use super::{Accumulator, CHUNK, PARALLEL_MIN_STATES, Start};
 use crate::dynamics::{Graph, NO_ACTION};
 use crate::ext::{Ext, ZERO_BAND, band_factor};
 use rayon::prelude::*;
@@ -32,6 +32,8 @@ use rayon::prelude::*;
 /// product with a mantissa below `2^256` stays finite.
 const Z_MIN: f64 = f64::from_bits(((1023 - 256) as u64) << 52);
 const Z_MAX: f64 = f64::from_bits(((1023 + 760) as u64) << 52);
+/// Weights below this are taken from their logarithm in the slow paths.
+const MIN_WEIGHT: f64 = f64::from_bits(((1023 - 1000) as u64) << 52);
 
 /// One edge as the kernels read it: where it leads (or comes from) and its weight.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,11 +51,15 @@ pub(crate) struct FastRewards {
     pub(crate) out: Vec<Link>,
     /// In-edges in predecessor order: source and weight.
     pub(crate) inc: Vec<Link>,
+    /// `ln w` of `out` and `inc`, for weights too small for a double (slow paths).
+    pub(crate) ln_out: Vec<f64>,
+    pub(crate) ln_inc: Vec<f64>,
 }
 
 impl FastRewards {
-    /// From the best reward `r̄(s)` of each state and the weight `w_e` of each edge.
-    pub(crate) fn new(graph: &Graph, fixed: &[bool], best: &[f64], w: Vec<f64>) -> Self {
+    /// From the best reward `r̄(s)` of each state and the weight `w_e` of each edge, with
+    /// its logarithm `ln_w` (`-∞` for padding).
+    pub(crate) fn new(graph: &Graph, fixed: &[bool], best: &[f64], w: Vec<f64>, ln_w: Vec<f64>) -> Self {
         let n = graph.n_nodes;
         let mu = (0..n)
             .map(|s| Ext::from_ln(if fixed[s] { 0.0 } else { best[s] }))
@@ -70,7 +76,19 @@ impl FastRewards {
                 node: graph.pred_src[j],
             })
             .collect();
-        Self { mu, out, inc }
+        let ln_inc = (0..graph.pred_src.len())
+            .map(|j| match graph.pred_edge[j] {
+                crate::dynamics::NO_EDGE => f64::NEG_INFINITY,
+                e => ln_w[e as usize],
+            })
+            .collect();
+        Self {
+            mu,
+            out,
+            inc,
+            ln_out: ln_w,
+            ln_inc,
+        }
     }
 }
 
@@ -78,12 +96,17 @@ impl FastRewards {
 /// sum's mantissa relative to `2^(256 e0)`. A term in another band is scaled by an exact
 /// power of two; one more than 768 binary orders below `e0` is dropped; one 3 or more
 /// bands above makes the sum NaN (the caller then takes its slow path).
+///
+/// `xs` has a power-of-two length (see [`stride`]): masking the index with `len − 1`
+/// changes no valid node and lets the compiler drop the bounds check of every gather.
 #[inline(always)]
 fn banded_sum(links: &[Link], xs: &[Ext], e0: i32) -> f64 {
+    let mask = xs.len().wrapping_sub(1);
+    debug_assert!(xs.len().is_power_of_two());
     let (mut a0, mut a1, mut b) = (0.0, 0.0, 0.0);
     for pair in links.chunks_exact(2) {
         let (l0, l1) = (pair[0], pair[1]);
-        let (q0, q1) = (xs[l0.node as usize], xs[l1.node as usize]);
+        let (q0, q1) = (xs[l0.node as usize & mask], xs[l1.node as usize & mask]);
         let (t0, t1) = (l0.w * q0.m, l1.w * q1.m);
         if q0.e == e0 {
             a0 += t0;
@@ -99,7 +122,13 @@ fn banded_sum(links: &[Link], xs: &[Ext], e0: i32) -> f64 {
     (a0 + a1) + b
 }
 
-/// The values `E_k` for `k = 0..=k_max`, node-major per `k`.
+/// The row length of node arrays that the sums gather from: the number of nodes rounded
+/// up to a power of two (the rows beyond the nodes are never read).
+pub(crate) fn stride(n_nodes: usize) -> usize {
+    n_nodes.next_power_of_two()
+}
+
+/// The values `E_k` for `k = 0..=k_max`, node-major per `k` (rows of [`stride`] entries).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct FastBackward {
     pub(crate) n_nodes: usize,
@@ -111,9 +140,11 @@ pub(crate) struct FastBackward {
 }
 
 impl FastBackward {
+    /// `E_k`, one entry per node and padding up to the stride.
     #[inline]
     pub(crate) fn at(&self, k: usize) -> &[Ext] {
-        &self.values[k * self.n_nodes..(k + 1) * self.n_nodes]
+        let w = stride(self.n_nodes);
+        &self.values[k * w..(k + 1) * w]
     }
 
     /// `V_k(s)`.
@@ -175,33 +206,22 @@ fn back_node(links: &[Link], mu: Ext, prev: &[Ext], e0: i32) -> Option<Ext> {
 /// than 768 binary orders below it is dropped); in log space relative to that band when
 /// even the largest terms are tiny (state-action weights below `2^-400`).
 #[cold]
-fn back_node_slow(links: &[Link], mu: Ext, prev: &[Ext]) -> Ext {
-    aligned_sum(links.iter().map(|l| (l.w, prev[l.node as usize]))).mul(mu)
+fn back_node_slow(links: &[Link], ln_w: &[f64], mu: Ext, prev: &[Ext]) -> Ext {
+    aligned_sum(links.iter().zip(ln_w).map(|(l, &lw)| (l.w, lw, prev[l.node as usize]))).mul(mu)
 }
 
-/// `Σ w_j x_j` of non-negative weights and [`Ext`] values whose mantissas are at least 1
-/// (they may exceed `2^256`), exact to rounding.
-fn aligned_sum(terms: impl Iterator<Item = (f64, Ext)> + Clone) -> Ext {
-    let top = terms
-        .clone()
-        .filter(|(w, x)| *w > 0.0 && !x.is_zero())
-        .map(|(_, x)| x.e)
-        .max();
-    let Some(top) = top else {
-        return Ext::ZERO;
-    };
-    let z: f64 = terms.clone().map(|(w, x)| w * x.m * band_factor(x.e - top)).sum();
-    if z >= Z_MIN {
-        return Ext::normalize(z, top);
-    }
-    // every term of the top band has a tiny weight: sum the logarithms relative to it
-    let rel: Vec<f64> = terms
-        .filter(|(w, x)| *w > 0.0 && !x.is_zero())
-        .map(|(w, x)| w.ln() + x.m.ln() + f64::from(x.e - top) * crate::ext::BAND_NATS)
-        .collect();
-    let l = log_sum_exp(&rel);
-    let r = Ext::from_ln(l);
-    Ext { m: r.m, e: r.e + top }
+/// `Σ w_j x_j` of non-negative weights, given as `(w, ln w)`, and [`Ext`] values, exact to
+/// rounding: every term is formed in extended range (a weight too small for a double
+/// comes from its logarithm) and the terms are added aligned to the larger.
+fn aligned_sum(terms: impl Iterator<Item = (f64, f64, Ext)>) -> Ext {
+    terms.fold(Ext::ZERO, |acc, (w, ln_w, x)| {
+        let weight = if w >= MIN_WEIGHT {
+            Ext::from_f64(w)
+        } else {
+            Ext::from_ln(ln_w)
+        };
+        acc.add(weight.mul(x))
+    })
 }
 
 /// `|ln x|` to within `ln 2` (from the binary exponents), for the scale of a tolerance.
@@ -273,8 +293,9 @@ pub(crate) fn backward(
     // can reach it with k steps to go, and no node that one can reach reads it
     let is_needed = |s: usize, k: usize| needed.is_none_or(|x| x[s] >= k as i64);
     // rows 1..=k_max are all written below; only row 0 needs its values
-    buffer.resize((k_max + 1) * n, Ext::ONE);
-    buffer.truncate((k_max + 1) * n);
+    let w = stride(n);
+    buffer.resize((k_max + 1) * w, Ext::ONE);
+    buffer.truncate((k_max + 1) * w);
     for s in 0..n {
         buffer[s] = if rewarded_final && !fixed[s] && Some(s) != goal {
             rw.mu[s]
@@ -292,8 +313,8 @@ pub(crate) fn backward(
     let mut hint = 0;
     let mut ratio: Vec<Ext> = Vec::new();
     for k in 1..=k_max {
-        let (done, rest) = out.values.split_at_mut(k * n);
-        let prev = &done[(k - 1) * n..];
+        let (done, rest) = out.values.split_at_mut(k * w);
+        let prev = &done[(k - 1) * w..];
         let cur = &mut rest[..n];
         if !ratio.is_empty() {
             // stationary: every later policy equals the current one; carry the increments
@@ -318,12 +339,13 @@ pub(crate) fn backward(
                 if !is_needed(s, k) {
                     continue;
                 }
-                let links = &rw.out[ends[0] as usize..ends[1] as usize];
+                let range = ends[0] as usize..ends[1] as usize;
+                let links = &rw.out[range.clone()];
                 *c = match back_node(links, *mu, prev, own.e) {
                     Some(v) => v,
                     None => {
                         slow += 1;
-                        back_node_slow(links, *mu, prev)
+                        back_node_slow(links, &rw.ln_out[range], *mu, prev)
                     }
                 };
             }
@@ -349,27 +371,28 @@ pub(crate) fn backward(
 /// One node of a forward step: `α = Σ_{e into s} w_e g(source_e)` from its in-links, as an
 /// unnormalised `(mantissa, band)` (mantissa below `2^760`), the sum aligned to band `e0`.
 #[inline(always)]
-fn fwd_node(links: &[Link], gs: &[Ext], e0: i32) -> (f64, i32) {
+fn fwd_node(links: &[Link], ln_w: &[f64], gs: &[Ext], e0: i32) -> (f64, i32) {
     let z = banded_sum(links, gs, e0);
     if (Z_MIN..Z_MAX).contains(&z) || (z == 0.0 && e0 == ZERO_BAND) {
         (z, e0)
     } else {
-        let a = fwd_node_slow(links, gs);
+        let a = fwd_node_slow(links, ln_w, gs);
         (a.m, a.e)
     }
 }
 
 #[cold]
-fn fwd_node_slow(links: &[Link], gs: &[Ext]) -> Ext {
-    aligned_sum(links.iter().map(|l| (l.w, gs[l.node as usize])))
+fn fwd_node_slow(links: &[Link], ln_w: &[f64], gs: &[Ext]) -> Ext {
+    aligned_sum(links.iter().zip(ln_w).map(|(l, &lw)| (l.w, lw, gs[l.node as usize])))
 }
 
-/// `D = α E` as a double, from `α = m · 2^(256 e)` (`m` below `2^760`) and `E`; a
-/// density more than 768 binary orders below the product of the mantissas counts as zero
-/// (below `2^-8` of `2^-760`, far below any tolerance).
+/// `D = α E` as a double, from `α = m · 2^(256 e)` (`m` below `2^760`) and `E`; below
+/// `2^-768` it counts as zero. (The product is brought to normal form first: unnormalised,
+/// flushing by bands would drop densities up to `2^-8`.)
 #[inline(always)]
 fn density(m: f64, e: i32, value: Ext) -> f64 {
-    m * value.m * band_factor(e + value.e)
+    let p = Ext::normalize(m * value.m, e + value.e);
+    p.m * band_factor(p.e)
 }
 
 /// What one forward pass needs besides the rewards.
@@ -412,8 +435,8 @@ pub(crate) fn forward(
     let chunk = chunk_len(n);
     // g = μ α (normalised) per node; α itself is only needed at the goal, which keeps its
     // mass (α accumulates there) and passes none on (g = 0)
-    let mut gs = vec![Ext::ZERO; n];
-    let mut next_gs = vec![Ext::ZERO; n];
+    let mut gs = vec![Ext::ZERO; stride(n)];
+    let mut next_gs = vec![Ext::ZERO; stride(n)];
     let mut vis = vec![0.0; n];
     let mut alpha_goal = Ext::ZERO;
     let counts = |t: usize| t < h || spec.counts_final;
@@ -455,8 +478,16 @@ pub(crate) fn forward(
                 for e in g.edges(s) {
                     let slot = g.edge_slot[e];
                     if slot != NO_ACTION {
-                        let q = gs[s];
-                        slots[slot as usize] += density(q.m, q.e, e_next[g.edge_next[e] as usize]) * rw.out[e].w;
+                        // D π = g w E' ≤ 1: w goes in before the bands are resolved (g E'
+                        // alone may be huge when w is tiny)
+                        let w = rw.out[e].w;
+                        let weight = if w >= MIN_WEIGHT {
+                            Ext::from_f64(w)
+                        } else {
+                            Ext::from_ln(rw.ln_out[e])
+                        };
+                        let p = weight.mul(gs[s]).mul(e_next[g.edge_next[e] as usize]);
+                        slots[slot as usize] += p.m * band_factor(p.e);
                     }
                 }
             }
@@ -484,7 +515,8 @@ pub(crate) fn forward(
                     // not reachable by step t + 1: g stays zero in both buffers
                     continue;
                 }
-                let (m, band) = fwd_node(&rw.inc[ends[0] as usize..ends[1] as usize], gs_ref, own.e);
+                let range = ends[0] as usize..ends[1] as usize;
+                let (m, band) = fwd_node(&rw.inc[range.clone()], &rw.ln_inc[range], gs_ref, own.e);
                 let d = density(m, band, *e);
                 if counted && c {
                     vout[i] += d;
@@ -497,17 +529,22 @@ pub(crate) fn forward(
         };
         let no_row: &mut [f64] = &mut [];
         if parallel && !recording {
-            next_gs
+            next_gs[..n]
                 .par_chunks_mut(chunk)
                 .zip(vis.par_chunks_mut(chunk))
                 .enumerate()
                 .for_each(|(c, (go, v))| sweep(c * chunk, go, v, &mut []));
         } else {
-            sweep(0, &mut next_gs, &mut vis, if recording { &mut row } else { no_row });
+            sweep(
+                0,
+                &mut next_gs[..n],
+                &mut vis,
+                if recording { &mut row } else { no_row },
+            );
         }
         if let Some(gl) = goal {
             // the goal keeps its mass and passes none on
-            let (m, band) = fwd_node(&rw.inc[g.preds(gl)], &gs, alpha_goal.e);
+            let (m, band) = fwd_node(&rw.inc[g.preds(gl)], &rw.ln_inc[g.preds(gl)], &gs, alpha_goal.e);
             alpha_goal = Ext::normalize(m, band).add(alpha_goal);
             next_gs[gl] = Ext::ZERO;
             if recording {

@@ -16,6 +16,7 @@
 
 pub(crate) mod fast;
 pub(crate) mod log;
+pub(crate) mod plain;
 
 /// States at and above which a pass runs its states in parallel (results do not depend on
 /// it).

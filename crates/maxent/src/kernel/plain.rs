@@ -1,0 +1,484 @@
+//! The plain kernel: deterministic dynamics, discount 1, `exp(V)` in plain doubles with a
+//! power-of-two scale per step.
+//!
+//! With `q = ⌈max r̄ / ln 2⌉` and `μ̂(s) = e^{r̄(s) − q ln 2} ≤ 1` (`2^{−q}` for fixed
+//! nodes), the scaled values `F_k = E_k · 2^{−kq}` obey `F_k(s) = μ̂(s) Σ_e w_e F_{k−1}(s'_e)`.
+//! Row `k` stores `x_k = F_k · 2^{−S_k}`, the scale `S_k` chosen after each step so that
+//! the largest value sits near `2^600`. Every stored value must lie in `[2^-900, 2^1000]`:
+//! then no term of any sum is subnormal and no sum overflows, so the arithmetic is that of
+//! the extended kernel to rounding. A value outside that window (the values of one step
+//! spread over more than about 1 000 nats) makes the pass give up, and the caller runs the
+//! extended kernel instead.
+//!
+//! The forward pass moves the probability mass itself:
+//! `D_{t+1}(s') = x_{k−1}(s') Σ_{e = (s → s')} w_e h_t(s)` with
+//! `h_t(s) = D_t(s) μ̂(s) c_k / x_k(s)` (`c_k = 2^{−(S_k − S_{k−1})}`), which is
+//! `Σ D_t(s) π_k(a|s)`. Masses are absolute (`≤ 1`): a contribution that underflows is
+//! below `1e-300` and changes no result.
+
+use super::{Accumulator, PARALLEL_MIN_STATES, Start};
+use crate::dynamics::{Graph, NO_ACTION};
+use crate::kernel::fast::{Link, chunk_len, stride};
+use rayon::prelude::*;
+
+/// Values must stay in `[LO, HI]`.
+const LO: f64 = f64::from_bits(((1023 - 900) as u64) << 52);
+const HI: f64 = f64::from_bits(((1023 + 1000) as u64) << 52);
+/// Binary exponent the largest value of a step is brought to.
+const TOP: i64 = 600;
+
+/// `2^e` for `e ∈ [-1022, 1023]`, else `None`.
+fn pow2(e: i64) -> Option<f64> {
+    (-1022..=1023)
+        .contains(&e)
+        .then(|| f64::from_bits(((1023 + e) as u64) << 52))
+}
+
+/// The binary exponent of a positive normal double.
+#[inline(always)]
+fn exponent(x: f64) -> i64 {
+    (((x.to_bits() >> 52) & 0x7ff) as i64) - 1023
+}
+
+/// Rewards of one weight vector laid out for the plain kernel.
+#[derive(Debug, Clone)]
+pub(crate) struct PlainRewards {
+    /// `μ̂` per node.
+    pub(crate) mu: Vec<f64>,
+    pub(crate) out: Vec<Link>,
+    pub(crate) inc: Vec<Link>,
+    /// `q`: the per-step factor `2^q` taken out of every value.
+    pub(crate) q: i64,
+    /// `⌈log2 max_s μ̂(s) Σ_e w_e⌉`: how much a step can raise the largest value.
+    pub(crate) growth: i64,
+    /// `e^{r(s)}` for a rewarded final state (`None` otherwise).
+    pub(crate) final_value: Option<Vec<f64>>,
+}
+
+impl PlainRewards {
+    /// From the best reward of each state, the fixed nodes, the links and, for a rewarded
+    /// final state, the state rewards. `None` when a scaled reward is out of range.
+    pub(crate) fn new(
+        graph: &Graph,
+        fixed: &[bool],
+        best: &[f64],
+        out: &[Link],
+        inc: &[Link],
+        rewarded: Option<&[f64]>,
+    ) -> Option<Self> {
+        let n = graph.n_nodes;
+        let top = (0..n)
+            .filter(|&s| !fixed[s])
+            .map(|s| best[s])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let q = if top.is_finite() {
+            (top / std::f64::consts::LN_2).ceil() as i64
+        } else {
+            0
+        };
+        let fixed_mu = pow2(-q)?;
+        let mut mu = Vec::with_capacity(n);
+        for s in 0..n {
+            let m = if fixed[s] {
+                fixed_mu
+            } else {
+                (best[s] - q as f64 * std::f64::consts::LN_2).exp()
+            };
+            // a node far below its successors would leave the window anyway
+            if !(LO..=HI).contains(&m) {
+                return None;
+            }
+            mu.push(m);
+        }
+        // a weight too small for the window (state-action rewards of one state more than
+        // 620 nats apart) would underflow: leave this to the extended kernel
+        if (0..graph.edge_next.len()).any(|e| graph.edge_mult[e] != 0.0 && out[e].w < LO) {
+            return None;
+        }
+        let growth = (0..n)
+            .map(|s| mu[s] * graph.edges(s).map(|e| out[e].w).sum::<f64>())
+            .fold(1.0f64, f64::max)
+            .log2()
+            .ceil() as i64;
+        let final_value = match rewarded {
+            Some(r) => {
+                let v: Vec<f64> = (0..n)
+                    .map(|s| if fixed[s] || s >= r.len() { 1.0 } else { r[s].exp() })
+                    .collect();
+                if v.iter().any(|x| !(*x >= LO && *x <= HI)) {
+                    return None;
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        Some(Self {
+            mu,
+            out: out.to_vec(),
+            inc: inc.to_vec(),
+            q,
+            growth,
+            final_value,
+        })
+    }
+}
+
+/// The scaled values `x_k` for `k = 0..=last`, rows of [`stride`] entries.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PlainBackward {
+    pub(crate) n_nodes: usize,
+    pub(crate) values: Vec<f64>,
+    /// `S_k`.
+    pub(crate) scale: Vec<i64>,
+    /// `c_k = 2^{−(S_k − S_{k−1})}` (`c_0` unused).
+    pub(crate) step: Vec<f64>,
+    pub(crate) q: i64,
+    /// The last row computed: `k_max`, or the step from which the policy is stationary.
+    pub(crate) last: usize,
+    pub(crate) stationary_at: Option<usize>,
+}
+
+impl PlainBackward {
+    #[inline]
+    pub(crate) fn at(&self, k: usize) -> &[f64] {
+        let w = stride(self.n_nodes);
+        &self.values[k * w..(k + 1) * w]
+    }
+
+    /// `V_k(s)` (beyond the last row, carried on with the stationary increment).
+    pub(crate) fn value(&self, k: usize, s: usize) -> f64 {
+        let ln2 = std::f64::consts::LN_2;
+        let v = |k: usize| self.at(k)[s].ln() + (self.scale[k] + k as i64 * self.q) as f64 * ln2;
+        if k <= self.last {
+            v(k)
+        } else {
+            let l = self.last;
+            v(l) + (k - l) as f64 * (v(l) - v(l - 1))
+        }
+    }
+
+    /// The row pair and factor of the policy with `k ≥ 1` steps to go: `(k', c_{k'})` with
+    /// `k' = min(k, last)`.
+    #[inline]
+    fn policy_row(&self, k: usize) -> usize {
+        k.min(self.last)
+    }
+}
+
+/// `Σ w x` over `links` (even in number), with a power-of-two `xs` (masked gathers, see
+/// [`crate::kernel::fast`]).
+#[inline(always)]
+fn plain_sum(links: &[Link], xs: &[f64]) -> f64 {
+    let mask = xs.len().wrapping_sub(1);
+    debug_assert!(xs.len().is_power_of_two());
+    let (mut a0, mut a1) = (0.0, 0.0);
+    for pair in links.chunks_exact(2) {
+        a0 += pair[0].w * xs[pair[0].node as usize & mask];
+        a1 += pair[1].w * xs[pair[1].node as usize & mask];
+    }
+    a0 + a1
+}
+
+/// The links of node range `ends = [start, end]`.
+#[inline(always)]
+fn links_of<'a>(links: &'a [Link], ends: &[u32]) -> &'a [Link] {
+    &links[ends[0] as usize..ends[1] as usize]
+}
+
+/// Whether the increments agree along every edge out of the `checked` nodes (see
+/// [`crate::MaxEntParams::stationarity_tolerance`]).
+#[allow(clippy::too_many_arguments)]
+fn is_stationary(
+    g: &Graph,
+    prev: &[f64],
+    cur: &[f64],
+    value_scale: i64,
+    goal: Option<usize>,
+    tol: f64,
+    checked: &dyn Fn(usize) -> bool,
+    hint: &mut usize,
+) -> bool {
+    let n = g.n_nodes;
+    let ln2 = std::f64::consts::LN_2;
+    for i in 0..n {
+        let s = (*hint + i) % n;
+        if Some(s) == goal || !checked(s) {
+            continue;
+        }
+        let rs = cur[s] / prev[s];
+        let v = ((exponent(cur[s]) + value_scale) as f64 * ln2).abs() + ln2;
+        let bound = tol * (1.0 + v);
+        for e in g.edges(s) {
+            let t = g.edge_next[e] as usize;
+            if t == s {
+                continue;
+            }
+            let rt = cur[t] / prev[t];
+            let agrees = (rs / rt - 1.0).abs() <= bound;
+            if !agrees {
+                *hint = s;
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// The backward pass of one group, or `None` when a value leaves the window.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn backward(
+    g: &Graph,
+    rw: &PlainRewards,
+    fixed: &[bool],
+    goal: Option<usize>,
+    k_max: usize,
+    tol: f64,
+    needed: Option<&[i64]>,
+    mut buffer: Vec<f64>,
+) -> Result<PlainBackward, Vec<f64>> {
+    let n = g.n_nodes;
+    let w = stride(n);
+    let is_needed = |s: usize, k: usize| needed.is_none_or(|x| x[s] >= k as i64);
+    buffer.resize((k_max + 1) * w, 1.0);
+    buffer.truncate((k_max + 1) * w);
+    let mut top = i64::MIN;
+    for s in 0..n {
+        let v = match &rw.final_value {
+            Some(fv) if !fixed[s] && Some(s) != goal => fv[s],
+            _ => 1.0,
+        };
+        buffer[s] = v;
+        if is_needed(s, 0) {
+            top = top.max(exponent(v));
+        }
+    }
+    let parallel = n >= PARALLEL_MIN_STATES;
+    let mut out = PlainBackward {
+        n_nodes: n,
+        values: buffer,
+        scale: vec![0],
+        step: vec![1.0],
+        q: rw.q,
+        last: k_max,
+        stationary_at: None,
+    };
+    let goal_mu = pow2(-rw.q).unwrap_or(0.0);
+    let mut hint = 0;
+    for k in 1..=k_max {
+        // scale so that the largest value lands near 2^TOP
+        let d = top + rw.growth - TOP;
+        let Some(c) = pow2(-d) else {
+            return Err(out.values);
+        };
+        let (done, rest) = out.values.split_at_mut(k * w);
+        let prev = &done[(k - 1) * w..];
+        let cur = &mut rest[..n];
+        let body = |base: usize, part: &mut [f64]| -> (i64, bool) {
+            let mut top = i64::MIN;
+            let mut ok = true;
+            let range = base..base + part.len();
+            let ends = g.edge_start[range.start..=range.end].windows(2);
+            for (i, (x, (mu, e))) in part.iter_mut().zip(rw.mu[range.clone()].iter().zip(ends)).enumerate() {
+                let s = base + i;
+                if !is_needed(s, k) {
+                    continue;
+                }
+                let v = if Some(s) == goal {
+                    prev[s] * goal_mu * c
+                } else {
+                    plain_sum(links_of(&rw.out, e), prev) * mu * c
+                };
+                ok &= (LO..=HI).contains(&v);
+                top = top.max(exponent(v));
+                *x = v;
+            }
+            (top, ok)
+        };
+        let (t, ok) = if parallel {
+            let chunk = chunk_len(n);
+            cur.par_chunks_mut(chunk)
+                .enumerate()
+                .map(|(i, part)| body(i * chunk, part))
+                .reduce(|| (i64::MIN, true), |a, b| (a.0.max(b.0), a.1 && b.1))
+        } else {
+            body(0, cur)
+        };
+        if !ok {
+            return Err(out.values);
+        }
+        top = t;
+        let s_k = out.scale[k - 1] + d;
+        out.scale.push(s_k);
+        out.step.push(c);
+        if tol >= 0.0
+            && k < k_max
+            && is_stationary(
+                g,
+                prev,
+                cur,
+                s_k + k as i64 * rw.q,
+                goal,
+                tol,
+                &|s| is_needed(s, k + 1),
+                &mut hint,
+            )
+        {
+            out.stationary_at = Some(k);
+            out.last = k;
+            break;
+        }
+    }
+    Ok(out)
+}
+
+/// What one forward pass needs besides the rewards.
+pub(crate) struct ForwardSpec<'a> {
+    pub(crate) graph: &'a Graph,
+    pub(crate) live: &'a [bool],
+    pub(crate) goal: Option<usize>,
+    pub(crate) counts_final: bool,
+    pub(crate) per_slot: bool,
+}
+
+/// The forward pass of one start group: adds its visitation to `acc` and, with `record`,
+/// every `D_t` (one entry per node, the sink last).
+pub(crate) fn forward(
+    spec: &ForwardSpec<'_>,
+    rw: &PlainRewards,
+    back: &PlainBackward,
+    start: &Start,
+    dist: Option<&[u32]>,
+    acc: &mut Accumulator,
+    mut record: Option<&mut Vec<Vec<f64>>>,
+) {
+    let g = spec.graph;
+    let n = g.n_nodes;
+    let h = start.horizon;
+    let goal = spec.goal;
+    let parallel = n >= PARALLEL_MIN_STATES;
+    let chunk = chunk_len(n);
+    let counts = |t: usize| t < h || spec.counts_final;
+    let counted_node: Vec<bool> = (0..n).map(|s| spec.live[s] && Some(s) != goal).collect();
+    let reach_at: Vec<u32> = match dist {
+        Some(d) => d.to_vec(),
+        None => vec![0; n],
+    };
+    // `u_k(s) = μ̂(s) c_k / x_k(s)` turns mass into the `h` that the policy with k steps to
+    // go spreads: `h = D u`
+    let factor = |s: usize, k: usize| -> f64 {
+        let kk = back.policy_row(k);
+        rw.mu[s] * back.step[kk] / back.at(kk)[s]
+    };
+    let mut mass = vec![0.0; n];
+    for &(s, weight) in &start.starts {
+        mass[s] += weight;
+    }
+    let mut vis = vec![0.0; n];
+    let mut hs = vec![0.0; stride(n)];
+    let mut next_hs = vec![0.0; stride(n)];
+    for s in 0..n {
+        if counts(0) && counted_node[s] {
+            vis[s] += mass[s];
+        }
+        if mass[s] != 0.0 && h > 0 && Some(s) != goal {
+            hs[s] = mass[s] * factor(s, h);
+        }
+    }
+    let mut goal_mass = goal.map_or(0.0, |gl| mass[gl]);
+    if let Some(rec) = record.as_deref_mut() {
+        rec.push(mass.clone());
+    }
+    let mut row: Vec<f64> = Vec::new();
+    for t in 0..h {
+        let k = h - t;
+        let kk = back.policy_row(k);
+        // successors' values of the policy with k steps to go
+        let x_next = back.at(kk - 1);
+        if let (true, Some(slots)) = (spec.per_slot, acc.slots.as_mut()) {
+            for s in 0..n {
+                if hs[s] == 0.0 || !spec.live[s] {
+                    continue;
+                }
+                for e in g.edges(s) {
+                    let slot = g.edge_slot[e];
+                    if slot != NO_ACTION {
+                        // h (w x') with w x' ≤ z: no intermediate leaves the range
+                        slots[slot as usize] += hs[s] * (rw.out[e].w * x_next[g.edge_next[e] as usize]);
+                    }
+                }
+            }
+        }
+        let counted = counts(t + 1);
+        let reach = (t + 1) as u32;
+        let recording = record.is_some();
+        if recording {
+            row.clear();
+            row.resize(n, 0.0);
+        }
+        // the factor for the policy of the next step (k − 1 steps to go), if any
+        let next_k = k - 1;
+        let (next_row, next_c) = if next_k >= 1 {
+            let r = back.policy_row(next_k);
+            (Some(back.at(r)), back.step[r])
+        } else {
+            (None, 0.0)
+        };
+        let hs_ref = &hs;
+        let sweep = |base: usize, hout: &mut [f64], vout: &mut [f64], rout: &mut [f64]| {
+            let range = base..base + hout.len();
+            let ends = g.pred_start[range.start..=range.end].windows(2);
+            let nodes = x_next[range.clone()]
+                .iter()
+                .zip(&rw.mu[range.clone()])
+                .zip(&counted_node[range.clone()])
+                .zip(&reach_at[range.clone()])
+                .zip(ends);
+            for (i, ((((x, mu), &c), &first), e)) in nodes.enumerate() {
+                if first > reach {
+                    continue;
+                }
+                let d = x * plain_sum(links_of(&rw.inc, e), hs_ref);
+                if counted && c {
+                    vout[i] += d;
+                }
+                if let Some(r) = rout.get_mut(i) {
+                    *r = d;
+                }
+                if let Some(xr) = next_row {
+                    hout[i] = d * mu * next_c / xr[base + i];
+                }
+            }
+        };
+        let no_row: &mut [f64] = &mut [];
+        if parallel && !recording {
+            next_hs[..n]
+                .par_chunks_mut(chunk)
+                .zip(vis.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(i, (ho, vo))| sweep(i * chunk, ho, vo, &mut []));
+        } else {
+            sweep(
+                0,
+                &mut next_hs[..n],
+                &mut vis,
+                if recording { &mut row } else { no_row },
+            );
+        }
+        if let Some(gl) = goal {
+            // the goal keeps its mass and passes none on
+            let arriving = x_next[gl] * plain_sum(links_of(&rw.inc, &g.pred_start[gl..=gl + 1]), &hs);
+            goal_mass += arriving;
+            next_hs[gl] = 0.0;
+            if recording {
+                row[gl] = goal_mass;
+            }
+        }
+        std::mem::swap(&mut hs, &mut next_hs);
+        if let Some(rec) = record.as_deref_mut() {
+            rec.push(row.clone());
+        }
+    }
+    for (a, v) in acc.visitation.iter_mut().zip(&vis) {
+        *a += v;
+    }
+}

@@ -276,9 +276,10 @@ pub(crate) fn backward(
         let body = |base: usize, part: &mut [f64]| -> (i64, bool) {
             let mut top = i64::MIN;
             let mut ok = true;
-            let range = base..base + part.len();
-            let ends = g.edge_start[range.start..=range.end].windows(2);
-            for (i, (x, (mu, e))) in part.iter_mut().zip(rw.mu[range.clone()].iter().zip(ends)).enumerate() {
+            let len = part.len();
+            let mu = &rw.mu[base..base + len];
+            let ends = &g.edge_start[base..=base + len];
+            for i in 0..len {
                 let s = base + i;
                 if !is_needed(s, k) {
                     continue;
@@ -286,11 +287,11 @@ pub(crate) fn backward(
                 let v = if Some(s) == goal {
                     prev[s] * goal_mu * c
                 } else {
-                    plain_sum(links_of(&rw.out, e), prev) * mu * c
+                    plain_sum(&rw.out[ends[i] as usize..ends[i + 1] as usize], prev) * mu[i] * c
                 };
                 ok &= (LO..=HI).contains(&v);
                 top = top.max(exponent(v));
-                *x = v;
+                part[i] = v;
             }
             (top, ok)
         };
@@ -425,27 +426,27 @@ pub(crate) fn forward(
         };
         let hs_ref = &hs;
         let sweep = |base: usize, hout: &mut [f64], vout: &mut [f64], rout: &mut [f64]| {
-            let range = base..base + hout.len();
-            let ends = g.pred_start[range.start..=range.end].windows(2);
-            let nodes = x_next[range.clone()]
-                .iter()
-                .zip(&rw.mu[range.clone()])
-                .zip(&counted_node[range.clone()])
-                .zip(&reach_at[range.clone()])
-                .zip(ends);
-            for (i, ((((x, mu), &c), &first), e)) in nodes.enumerate() {
-                if first > reach {
+            let len = hout.len();
+            let vout = &mut vout[..len];
+            let x = &x_next[base..base + len];
+            let mu = &rw.mu[base..base + len];
+            let cn = &counted_node[base..base + len];
+            let first = &reach_at[base..base + len];
+            let ends = &g.pred_start[base..=base + len];
+            let xr = next_row.map(|r| &r[base..base + len]);
+            for i in 0..len {
+                if first[i] > reach {
                     continue;
                 }
-                let d = x * plain_sum(links_of(&rw.inc, e), hs_ref);
-                if counted && c {
+                let d = x[i] * plain_sum(&rw.inc[ends[i] as usize..ends[i + 1] as usize], hs_ref);
+                if counted && cn[i] {
                     vout[i] += d;
                 }
                 if let Some(r) = rout.get_mut(i) {
                     *r = d;
                 }
-                if let Some(xr) = next_row {
-                    hout[i] = d * mu * next_c / xr[base + i];
+                if let Some(xr) = xr {
+                    hout[i] = d * mu[i] * next_c / xr[i];
                 }
             }
         };

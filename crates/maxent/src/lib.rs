@@ -26,9 +26,9 @@
 //! What public implementations often get wrong, and what this crate does instead:
 //!
 //! - a soft maximum (`log Σ exp`), never a hard one, and no `exp` of an unshifted value: the
-//!   log-space kernel subtracts the maximum, the fast kernel carries `exp(V)` in an
-//!   extended-exponent form that cannot overflow (values of one problem span thousands of
-//!   nats);
+//!   log-space kernel subtracts the maximum, the fast kernel carries `exp(V)` scaled by a
+//!   power of two per step, or in an extended-exponent form, and can neither overflow nor
+//!   underflow (values of one problem span thousands of nats);
 //! - terminal states (absorbing, value 0, no reward) and `done` transitions (the episode
 //!   ends; its mass leaves the visitation);
 //! - demonstrations of unequal length handled exactly, by absorbing padding (Snoswell et
@@ -47,15 +47,20 @@
 //!
 //! ## The design choice a reader may question
 //!
-//! Two kernels compute the same numbers. On deterministic dynamics with `γ = 1` the fast
-//! kernel works with `E = exp(V)` instead of `V`: a backward step is then a weighted sum
-//! over successors with no `exp` or `log`, and the forward pass runs on the adjoint
-//! `α_t = D_t / E_{T−t}`, which needs no policy at all. Plain doubles cannot hold `exp(V)`,
-//! so `E` is kept as `m · 2^(256 e)` with an integer band `e`; rescaling multiplies by exact
-//! powers of two, and a sum that leaves its expected range is recomputed in log space.
-//! The log-space kernel handles everything else and checks the fast one
-//! ([`Kernel::LogSpace`]). Both stop computing the backward pass once the policy is
-//! stationary ([`MaxEntParams::stationarity_tolerance`]).
+//! Three implementations compute the same numbers. On deterministic dynamics with `γ = 1`
+//! the fast kernel works with `E = exp(V)` instead of `V`: a backward step is then a
+//! weighted sum over successors, with no `exp` or `log`. While the values of one step span
+//! less than about 1 000 nats (the reference grids span 500) they are plain doubles with a
+//! power-of-two scale per step, and the forward pass moves the probability mass itself,
+//! `D_{t+1}(s') = Σ D_t(s) π(a|s)` with `π` read off the stored values. When they spread
+//! further (huge weights), the pass runs again on extended-range numbers `m · 2^(256 e)`
+//! with an integer band `e`, where no value can overflow or underflow, and its forward pass
+//! runs on the adjoint `α_t = D_t / E_{T−t}`. Rescaling always multiplies by exact powers of
+//! two, so both forms are as accurate as double arithmetic on `E`. The log-space kernel
+//! handles every other model and discount and checks the fast one ([`Kernel`]). States
+//! that no demonstration can reach by a step are skipped (their visitation is exactly 0),
+//! and the backward pass stops once the policy is stationary
+//! ([`MaxEntParams::stationarity_tolerance`]).
 //!
 //! ## Example
 //!

@@ -1,16 +1,19 @@
 //! The backward and forward passes.
 //!
-//! Two implementations of the same recursion:
+//! Three implementations of the same recursion:
 //!
 //! - [`log`]: log space, any dynamics, any discount. `V_k` with `k` steps to go is stored
 //!   for every `k`, the policy is recomputed from it in the forward pass.
-//! - [`fast`]: deterministic dynamics and discount 1. Works with `E_k = exp(V_k)` held as
-//!   [`Ext`](crate::ext::Ext) numbers, so that the backward step of a state is a weighted
-//!   sum over its successors (no `exp`, no `log`), and runs the forward pass on the
-//!   adjoint `α_t = D_t / E_{T−t}`, which obeys `α_{t+1}(s') = Σ_{(s,a)→s'} e^{r(s,a)} α_t(s)`
-//!   and needs no policy at all; `D_t = α_t E_{T−t}`.
+//! - [`plain`]: deterministic dynamics and discount 1, `E_k = exp(V_k)` in plain doubles
+//!   with a power-of-two scale per step; a backward step of a state is a weighted sum over
+//!   its successors (no `exp`, no `log`), and the forward pass moves the probability mass
+//!   with the policy read off the stored values. It gives up (and [`fast`] runs instead)
+//!   when a step's values spread beyond what doubles hold.
+//! - [`fast`]: the same on [`Ext`](crate::ext::Ext) numbers, whatever the spread, with
+//!   the forward pass on the adjoint `α_t = D_t / E_{T−t}`, which obeys
+//!   `α_{t+1}(s') = Σ_{(s,a)→s'} e^{r(s,a)} α_t(s)`; `D_t = α_t E_{T−t}`.
 //!
-//! Both keep the time-to-go indexing: the policy at step `t` of a horizon-`h`
+//! All keep the time-to-go indexing: the policy at step `t` of a horizon-`h`
 //! demonstration is the one with `h − t` steps to go, so one backward pass of the
 //! longest horizon serves demonstrations of every length.
 

@@ -21,9 +21,11 @@ use crate::dynamics::{Graph, NO_ACTION};
 use crate::kernel::fast::{Link, chunk_len, stride};
 use rayon::prelude::*;
 
-/// Values must stay in `[LO, HI]`.
+/// Values must stay in `[LO, HI]`: binary exponents in `[WINDOW_BOTTOM, WINDOW_TOP]`.
 const LO: f64 = f64::from_bits(((1023 - 900) as u64) << 52);
 const HI: f64 = f64::from_bits(((1023 + 1000) as u64) << 52);
+const WINDOW_BOTTOM: i64 = -900;
+const WINDOW_TOP: i64 = 999;
 /// Binary exponent the largest value of a step is brought to.
 const TOP: i64 = 600;
 
@@ -239,6 +241,9 @@ pub(crate) fn backward(
     let n = g.n_nodes;
     let w = stride(n);
     let is_needed = |s: usize, k: usize| needed.is_none_or(|x| x[s] >= k as i64);
+    // the step k at which each node stops being needed; the goal is done apart
+    let mut need_at: Vec<i64> = needed.map_or_else(|| vec![i64::MAX; n], <[i64]>::to_vec);
+    let goal_need = goal.map_or(-1, |gl| std::mem::replace(&mut need_at[gl], -1));
     buffer.resize((k_max + 1) * w, 1.0);
     buffer.truncate((k_max + 1) * w);
     let mut top = i64::MIN;
@@ -273,38 +278,46 @@ pub(crate) fn backward(
         let (done, rest) = out.values.split_at_mut(k * w);
         let prev = &done[(k - 1) * w..];
         let cur = &mut rest[..n];
-        let body = |base: usize, part: &mut [f64]| -> (i64, bool) {
-            let mut top = i64::MIN;
-            let mut ok = true;
+        // every node in the sums: the window check on the extreme exponents (NaN has
+        // exponent 1024, zero and subnormals -1023, so both fail it)
+        let body = |base: usize, part: &mut [f64]| -> (i64, i64) {
+            let (mut top, mut bottom) = (i64::MIN, i64::MAX);
             let len = part.len();
             let mu = &rw.mu[base..base + len];
             let ends = &g.edge_start[base..=base + len];
+            let need = &need_at[base..base + len];
+            let kk = k as i64;
             for i in 0..len {
-                let s = base + i;
-                if !is_needed(s, k) {
+                if need[i] < kk {
                     continue;
                 }
-                let v = if Some(s) == goal {
-                    prev[s] * goal_mu * c
-                } else {
-                    plain_sum(&rw.out[ends[i] as usize..ends[i + 1] as usize], prev) * mu[i] * c
-                };
-                ok &= (LO..=HI).contains(&v);
-                top = top.max(exponent(v));
+                let v = plain_sum(&rw.out[ends[i] as usize..ends[i + 1] as usize], prev) * mu[i] * c;
+                let e = exponent(v);
+                top = top.max(e);
+                bottom = bottom.min(e);
                 part[i] = v;
             }
-            (top, ok)
+            (top, bottom)
         };
-        let (t, ok) = if parallel {
+        let (mut t, mut b) = if parallel {
             let chunk = chunk_len(n);
             cur.par_chunks_mut(chunk)
                 .enumerate()
                 .map(|(i, part)| body(i * chunk, part))
-                .reduce(|| (i64::MIN, true), |a, b| (a.0.max(b.0), a.1 && b.1))
+                .reduce(|| (i64::MIN, i64::MAX), |a, b| (a.0.max(b.0), a.1.min(b.1)))
         } else {
             body(0, cur)
         };
-        if !ok {
+        if let Some(gl) = goal {
+            // the goal's value stays 1: only the scaling applies
+            if goal_need >= k as i64 {
+                let v = prev[gl] * goal_mu * c;
+                cur[gl] = v;
+                t = t.max(exponent(v));
+                b = b.min(exponent(v));
+            }
+        }
+        if t > WINDOW_TOP || b < WINDOW_BOTTOM {
             return Err(out.values);
         }
         top = t;
@@ -416,13 +429,14 @@ pub(crate) fn forward(
             row.clear();
             row.resize(n, 0.0);
         }
-        // the factor for the policy of the next step (k − 1 steps to go), if any
+        // the factor for the policy of the next step (k − 1 steps to go); after the last
+        // step none is needed (any row with a zero factor then)
         let next_k = k - 1;
         let (next_row, next_c) = if next_k >= 1 {
             let r = back.policy_row(next_k);
-            (Some(back.at(r)), back.step[r])
+            (back.at(r), back.step[r])
         } else {
-            (None, 0.0)
+            (x_next, 0.0)
         };
         let hs_ref = &hs;
         let sweep = |base: usize, hout: &mut [f64], vout: &mut [f64], rout: &mut [f64]| {
@@ -433,7 +447,7 @@ pub(crate) fn forward(
             let cn = &counted_node[base..base + len];
             let first = &reach_at[base..base + len];
             let ends = &g.pred_start[base..=base + len];
-            let xr = next_row.map(|r| &r[base..base + len]);
+            let xr = &next_row[base..base + len];
             for i in 0..len {
                 if first[i] > reach {
                     continue;
@@ -445,9 +459,7 @@ pub(crate) fn forward(
                 if let Some(r) = rout.get_mut(i) {
                     *r = d;
                 }
-                if let Some(xr) = xr {
-                    hout[i] = d * mu[i] * next_c / xr[i];
-                }
+                hout[i] = d * mu[i] * next_c / xr[i];
             }
         };
         let no_row: &mut [f64] = &mut [];

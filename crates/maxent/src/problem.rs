@@ -83,6 +83,9 @@ pub struct Evaluation {
     /// Per goal group (in order of first appearance), the number of steps to go from which
     /// the backward pass found the policy stationary.
     pub stationary_at: Vec<Option<usize>>,
+    /// Per goal group, whether the fast kernel ran in extended range because the values of
+    /// a step spread too far for plain doubles (always `false` for the log-space kernel).
+    pub extended_range: Vec<bool>,
 }
 
 impl Evaluation {
@@ -141,6 +144,7 @@ struct GroupResult {
     acc: Accumulator,
     start_values: Vec<(usize, f64)>,
     stationary_at: Option<usize>,
+    extended: bool,
 }
 
 /// Maximum (causal) entropy IRL on a model, a feature matrix and demonstrations.
@@ -740,11 +744,13 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             .map(|&i| (i, back.value(self.demos[i].horizon, self.demos[i].start)))
             .collect();
         let stationary_at = back.stationary_at();
+        let extended = matches!(back, Backward::Fast(_));
         self.recycle(back);
         GroupResult {
             acc,
             start_values,
             stationary_at,
+            extended,
         }
     }
 
@@ -821,6 +827,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             visitation,
             state_action_visitation: sa_visitation,
             stationary_at: results.iter().map(|r| r.stationary_at).collect(),
+            extended_range: results.iter().map(|r| r.extended).collect(),
         })
     }
 

@@ -158,7 +158,8 @@ fn on_deterministic_dynamics_it_is_the_maximum_entropy_path_distribution() {
 }
 
 /// Every quantity of an evaluation: the fast kernel (plain doubles when the values fit,
-/// else extended range), its extended-range form alone, and the log-space kernel.
+/// else extended range), its extended-range form alone, and the log-space kernel. Returns
+/// whether the fast kernel needed extended range.
 fn assert_kernels_agree<M: Mdp>(
     model: &M,
     features: &Features,
@@ -166,16 +167,21 @@ fn assert_kernels_agree<M: Mdp>(
     params: &MaxEntParams,
     theta: &[f64],
     tag: &str,
-) {
+) -> bool {
     let slow = MaxEntProblem::new(model, features, demos, &params.clone().kernel(Kernel::LogSpace)).unwrap();
     assert!(!slow.uses_fast_kernel(), "{tag}");
     let b = slow.evaluate(theta).unwrap();
+    let mut extended = Vec::new();
     for kernel in [Kernel::Auto, Kernel::Extended] {
         let fast = MaxEntProblem::new(model, features, demos, &params.clone().kernel(kernel)).unwrap();
         assert!(fast.uses_fast_kernel(), "{tag}");
         let a = fast.evaluate(theta).unwrap();
         assert_evaluations_agree(&a, &b, &format!("{tag} {kernel:?}"));
+        extended.push(a.extended_range.iter().any(|&x| x));
     }
+    assert!(extended[1], "{tag}: Kernel::Extended runs in extended range");
+    assert!(b.extended_range.iter().all(|&x| !x));
+    extended[0]
 }
 
 fn assert_evaluations_agree(a: &hirl_maxent::Evaluation, b: &hirl_maxent::Evaluation, tag: &str) {
@@ -200,6 +206,8 @@ fn assert_evaluations_agree(a: &hirl_maxent::Evaluation, b: &hirl_maxent::Evalua
 
 #[test]
 fn the_fast_kernel_agrees_with_the_log_space_kernel() {
+    // runs on plain doubles, on extended range
+    let mut paths = [0usize; 2];
     for seed in 0..16u64 {
         let (n, a, k) = (9, 3, 3);
         let model = deterministic(n, a, if seed % 4 == 1 { 0.15 } else { 0.0 }, seed);
@@ -211,7 +219,13 @@ fn the_fast_kernel_agrees_with_the_log_space_kernel() {
         };
         // small weights (the plain-double path) and large ones (values spread over
         // thousands of nats: the extended-range path)
-        let scale = if seed % 2 == 0 { 1.0 } else { 400.0 };
+        // (chosen so that each of done outcomes, state-action features, goals and each
+        // final-state convention meets both paths)
+        let scale = if [2, 3, 5, 9, 11, 14].contains(&seed) {
+            400.0
+        } else {
+            1.0
+        };
         let theta: Vec<f64> = random_theta(k, seed).iter().map(|w| w * scale).collect();
         let final_state = match (state_action, seed % 3) {
             (true, _) => FinalState::Excluded,
@@ -240,8 +254,17 @@ fn the_fast_kernel_agrees_with_the_log_space_kernel() {
                 seed + 1,
             ));
         }
-        assert_kernels_agree(&model, &features, &demos, &params, &theta, &format!("seed {seed}"));
+        let extended = assert_kernels_agree(&model, &features, &demos, &params, &theta, &format!("seed {seed}"));
+        assert!(
+            !extended || scale > 1.0,
+            "seed {seed}: unit weights fit in plain doubles"
+        );
+        paths[usize::from(extended)] += 1;
     }
+    assert!(
+        paths[0] >= 10 && paths[1] >= 2,
+        "both paths of the fast kernel ran: {paths:?}"
+    );
 }
 
 #[test]
@@ -254,14 +277,9 @@ fn the_fast_kernel_stays_exact_when_values_span_thousands_of_nats() {
     let demo = Demonstration::new((0..30).map(StateId).collect()).unwrap();
     let params = MaxEntParams::new(60);
     for w in [0.0, 3.0] {
-        assert_kernels_agree(
-            &g,
-            &features,
-            std::slice::from_ref(&demo),
-            &params,
-            &[w],
-            &format!("w {w}"),
-        );
+        let demos = std::slice::from_ref(&demo);
+        let extended = assert_kernels_agree(&g, &features, demos, &params, &[w], &format!("w {w}"));
+        assert!(!extended, "w {w}: values span {} nats at most", w * 30.0);
     }
     // at 400 nats per step every other move has probability e^-400: the walk is the demo
     let demos = std::slice::from_ref(&demo);
@@ -274,6 +292,7 @@ fn the_fast_kernel_stays_exact_when_values_span_thousands_of_nats() {
         .unwrap()
         .evaluate(&[400.0])
         .unwrap();
+    assert_eq!(fast.extended_range, vec![true], "1e4 nats do not fit in doubles");
     assert!(
         (fast.expected_features[0] + 29.0).abs() < 1e-12,
         "{}",
@@ -436,6 +455,10 @@ fn results_do_not_depend_on_the_number_of_threads() {
         pool.install(|| problem.evaluate(&theta).unwrap())
     };
     let one = run(1);
+    assert!(
+        one.extended_range.iter().all(|&x| !x),
+        "the plain-double path, in parallel"
+    );
     let two = run(2);
     let three = run(3);
     assert_eq!(one, two);

@@ -18,6 +18,8 @@ fn check_kernel(kernel: Kernel) {
     assert_eq!(problem.uses_fast_kernel(), kernel != Kernel::LogSpace);
     let k = p.features.n_features();
     let at0 = problem.evaluate(&vec![0.0; k]).unwrap();
+    // the reference's values fit in plain doubles; Kernel::Extended forces extended range
+    assert_eq!(at0.extended_range, vec![kernel == Kernel::Extended]);
     for (i, (g, r)) in at0.gradient.iter().zip(&reference.grad_at_w0).enumerate() {
         assert!((g - r).abs() <= 1e-8 * r.abs(), "{kernel:?}: gradient {i}: {g} vs {r}");
     }

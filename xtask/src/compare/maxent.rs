@@ -53,6 +53,7 @@ struct Run {
     w_final: Vec<f64>,
     fast_kernel: bool,
     stationary_at: Vec<Option<usize>>,
+    extended_range: bool,
 }
 
 /// `repeats` times the reference's `iters` fixed steps from zero, every evaluation timed.
@@ -65,6 +66,7 @@ fn run_steps(
     let k = problem.n_features();
     let mut times = Vec::with_capacity(iters * repeats);
     let (mut grad_at_w0, mut w_final, mut stationary_at) = (Vec::new(), Vec::new(), Vec::new());
+    let mut extended_range = false;
     // one untimed evaluation first, as the reference builds its solver before timing
     problem.evaluate(&vec![0.0; k])?;
     for _ in 0..repeats.max(1) {
@@ -77,6 +79,7 @@ fn run_steps(
                 grad_at_w0 = e.gradient.clone();
             }
             stationary_at = e.stationary_at.clone();
+            extended_range |= e.extended_range.iter().any(|&x| x);
             for (wi, g) in w.iter_mut().zip(&e.gradient) {
                 *wi += lr * g;
             }
@@ -90,6 +93,7 @@ fn run_steps(
         w_final,
         fast_kernel: problem.uses_fast_kernel(),
         stationary_at,
+        extended_range,
     })
 }
 
@@ -144,6 +148,7 @@ pub(crate) fn run(args: &Args) -> Result<()> {
             max_rel_diff(&all.grad_at_w0, &pc.grad_at_w0).into(),
         );
         extra.insert("fast_kernel".into(), all.fast_kernel.into());
+        extra.insert("extended_range".into(), all.extended_range.into());
         extra.insert(
             "stationary_at_last_iteration".into(),
             serde_json::to_value(&all.stationary_at)?,

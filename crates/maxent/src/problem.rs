@@ -6,7 +6,7 @@ use crate::dynamics::{Dynamics, Graph, NO_ACTION};
 use crate::error::{MaxEntError, Result};
 use crate::ext::Ext;
 use crate::features::{FeatureKind, Features};
-use crate::kernel::fast::{self, FastBackward, FastRewards};
+use crate::kernel::extended::{self, ExtBackward, ExtRewards};
 use crate::kernel::log::{self, LogBackward, LogRewards};
 use crate::kernel::plain::{self, PlainBackward, PlainRewards};
 use crate::kernel::{Accumulator, Start};
@@ -112,13 +112,13 @@ pub struct Distributions {
 /// Per weight vector, the rewards laid out for the kernel that runs.
 enum Prepared {
     /// The fast kernel: extended-range rewards, and the plain-double ones when they fit.
-    Fast(FastRewards, Option<PlainRewards>),
+    Fast(ExtRewards, Option<PlainRewards>),
     Log(LogRewards),
 }
 
 enum Backward {
     Plain(PlainBackward),
-    Fast(FastBackward),
+    Extended(ExtBackward),
     Log(LogBackward),
 }
 
@@ -126,7 +126,7 @@ impl Backward {
     fn value(&self, k: usize, s: usize) -> f64 {
         match self {
             Backward::Plain(b) => b.value(k, s),
-            Backward::Fast(b) => b.value(k, s),
+            Backward::Extended(b) => b.value(k, s),
             Backward::Log(b) => b.value(k, s),
         }
     }
@@ -134,7 +134,7 @@ impl Backward {
     fn stationary_at(&self) -> Option<usize> {
         match self {
             Backward::Plain(b) => b.stationary_at,
-            Backward::Fast(b) => b.stationary_at,
+            Backward::Extended(b) => b.stationary_at,
             Backward::Log(b) => b.stationary_at,
         }
     }
@@ -320,14 +320,14 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             if let Some(graph) = &problem.graph {
                 for s in &mut group.starts {
                     let states: Vec<usize> = s.starts.iter().map(|&(state, _)| state).collect();
-                    s.dist = Some(fast::distances(graph, &states, group.goal));
+                    s.dist = Some(extended::distances(graph, &states, group.goal));
                 }
                 let pairs: Vec<(usize, &[u32])> = group
                     .starts
                     .iter()
                     .filter_map(|s| s.dist.as_deref().map(|d| (s.horizon, d)))
                     .collect();
-                group.needed = Some(fast::slack(&pairs, graph.n_nodes));
+                group.needed = Some(extended::slack(&pairs, graph.n_nodes));
             }
         }
         Ok(problem)
@@ -623,7 +623,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 } else {
                     g.edge_mult.clone()
                 };
-                let ext = FastRewards::new(g, &self.fixed_nodes, &best, w, ln_w);
+                let ext = ExtRewards::new(g, &self.fixed_nodes, &best, w, ln_w);
                 let plain = (self.params.kernel == Kernel::Auto)
                     .then(|| {
                         let rewarded = (self.params.final_state == FinalState::Rewarded).then_some(rows.as_slice());
@@ -650,7 +650,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                         Err(buffer) => give(&self.pool_plain, buffer),
                     }
                 }
-                Backward::Fast(fast::backward(
+                Backward::Extended(extended::backward(
                     g,
                     rw,
                     &self.fixed_nodes,
@@ -698,15 +698,15 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 };
                 plain::forward(&spec, rw, b, start, start.dist.as_deref(), acc, record);
             }
-            (Prepared::Fast(rw, _), Backward::Fast(b), Some(graph)) => {
-                let spec = fast::ForwardSpec {
+            (Prepared::Fast(rw, _), Backward::Extended(b), Some(graph)) => {
+                let spec = extended::ForwardSpec {
                     graph,
                     live: &self.live_nodes,
                     goal,
                     counts_final,
                     per_slot,
                 };
-                fast::forward(&spec, rw, b, start, start.dist.as_deref(), acc, record);
+                extended::forward(&spec, rw, b, start, start.dist.as_deref(), acc, record);
             }
             (Prepared::Log(rw), Backward::Log(b), _) => {
                 let spec = log::ForwardSpec {
@@ -726,7 +726,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     fn recycle(&self, back: Backward) {
         match back {
             Backward::Plain(b) => give(&self.pool_plain, b.values),
-            Backward::Fast(b) => give(&self.pool_fast, b.values),
+            Backward::Extended(b) => give(&self.pool_fast, b.values),
             Backward::Log(b) => give(&self.pool_log, b.values),
         }
     }
@@ -744,7 +744,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             .map(|&i| (i, back.value(self.demos[i].horizon, self.demos[i].start)))
             .collect();
         let stationary_at = back.stationary_at();
-        let extended = matches!(back, Backward::Fast(_));
+        let extended = matches!(back, Backward::Extended(_));
         self.recycle(back);
         GroupResult {
             acc,

@@ -7,9 +7,9 @@
 //! - [`plain`]: deterministic dynamics and discount 1, `E_k = exp(V_k)` in plain doubles
 //!   with a power-of-two scale per step; a backward step of a state is a weighted sum over
 //!   its successors (no `exp`, no `log`), and the forward pass moves the probability mass
-//!   with the policy read off the stored values. It gives up (and [`fast`] runs instead)
+//!   with the policy read off the stored values. It gives up (and [`extended`] runs instead)
 //!   when a step's values spread beyond what doubles hold.
-//! - [`fast`]: the same on [`Ext`](crate::ext::Ext) numbers, whatever the spread, with
+//! - [`extended`]: the same on [`Ext`](crate::ext::Ext) numbers, whatever the spread, with
 //!   the forward pass on the adjoint `α_t = D_t / E_{T−t}`, which obeys
 //!   `α_{t+1}(s') = Σ_{(s,a)→s'} e^{r(s,a)} α_t(s)`; `D_t = α_t E_{T−t}`.
 //!
@@ -17,7 +17,7 @@
 //! demonstration is the one with `h − t` steps to go, so one backward pass of the
 //! longest horizon serves demonstrations of every length.
 
-pub(crate) mod fast;
+pub(crate) mod extended;
 pub(crate) mod log;
 pub(crate) mod plain;
 

@@ -18,7 +18,7 @@
 
 use super::{Accumulator, PARALLEL_MIN_STATES, Start};
 use crate::dynamics::{Graph, NO_ACTION};
-use crate::kernel::fast::{Link, chunk_len, stride};
+use crate::kernel::extended::{Link, chunk_len, stride};
 use rayon::prelude::*;
 
 /// Values must stay in `[LO, HI]`: binary exponents in `[WINDOW_BOTTOM, WINDOW_TOP]`.

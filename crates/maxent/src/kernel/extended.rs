@@ -1,5 +1,6 @@
-//! The fast kernel: deterministic dynamics, discount 1, values as `E = exp(V)` in
-//! [`Ext`] form.
+//! The extended-range form of the fast kernel: deterministic dynamics, discount 1,
+//! values as `E = exp(V)` in [`Ext`] form, whatever their spread (the plain-double form,
+//! [`crate::kernel::plain`], gives up when a step's values spread too far for doubles).
 //!
 //! Backward, for a node `s` with successors `s'_e` along edges `e` of weight `w_e`
 //! (`e^{r(s,a) − r̄(s)}` for state-action rewards, the number of merged actions for state
@@ -44,7 +45,7 @@ pub(crate) struct Link {
 
 /// Rewards of one weight vector laid out for the kernel.
 #[derive(Debug, Clone)]
-pub(crate) struct FastRewards {
+pub(crate) struct ExtRewards {
     /// `e^{r̄(s)}` per node (1 for terminal states and the sink).
     pub(crate) mu: Vec<Ext>,
     /// Out-edges in edge order: successor and weight.
@@ -56,7 +57,7 @@ pub(crate) struct FastRewards {
     pub(crate) ln_inc: Vec<f64>,
 }
 
-impl FastRewards {
+impl ExtRewards {
     /// From the best reward `r̄(s)` of each state and the weight `w_e` of each edge, with
     /// its logarithm `ln_w` (`-∞` for padding).
     pub(crate) fn new(graph: &Graph, fixed: &[bool], best: &[f64], w: Vec<f64>, ln_w: Vec<f64>) -> Self {
@@ -130,7 +131,7 @@ pub(crate) fn stride(n_nodes: usize) -> usize {
 
 /// The values `E_k` for `k = 0..=k_max`, node-major per `k` (rows of [`stride`] entries).
 #[derive(Debug, Clone, Default)]
-pub(crate) struct FastBackward {
+pub(crate) struct ExtBackward {
     pub(crate) n_nodes: usize,
     pub(crate) values: Vec<Ext>,
     /// The first `k` from which the policy is stationary.
@@ -139,7 +140,7 @@ pub(crate) struct FastBackward {
     pub(crate) slow: usize,
 }
 
-impl FastBackward {
+impl ExtBackward {
     /// `E_k`, one entry per node and padding up to the stride.
     #[inline]
     pub(crate) fn at(&self, k: usize) -> &[Ext] {
@@ -279,7 +280,7 @@ fn is_stationary(
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn backward(
     g: &Graph,
-    rw: &FastRewards,
+    rw: &ExtRewards,
     fixed: &[bool],
     goal: Option<usize>,
     k_max: usize,
@@ -287,7 +288,7 @@ pub(crate) fn backward(
     tol: f64,
     needed: Option<&[i64]>,
     mut buffer: Vec<Ext>,
-) -> FastBackward {
+) -> ExtBackward {
     let n = g.n_nodes;
     // with `needed`, node s is computed at step k only if k ≤ needed[s]: no demonstration
     // can reach it with k steps to go, and no node that one can reach reads it
@@ -304,7 +305,7 @@ pub(crate) fn backward(
         };
     }
     let parallel = n >= PARALLEL_MIN_STATES;
-    let mut out = FastBackward {
+    let mut out = ExtBackward {
         n_nodes: n,
         values: buffer,
         stationary_at: None,
@@ -420,8 +421,8 @@ pub(crate) fn chunk_len(n: usize) -> usize {
 /// predecessors, then adds `D_{t+1}(s)` to its visitation and writes `g_{t+1}(s)`.
 pub(crate) fn forward(
     spec: &ForwardSpec<'_>,
-    rw: &FastRewards,
-    back: &FastBackward,
+    rw: &ExtRewards,
+    back: &ExtBackward,
     start: &Start,
     dist: Option<&[u32]>,
     acc: &mut Accumulator,

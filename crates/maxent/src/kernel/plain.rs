@@ -168,7 +168,7 @@ impl PlainBackward {
 }
 
 /// `Σ w x` over `links` (even in number), with a power-of-two `xs` (masked gathers, see
-/// [`crate::kernel::fast`]).
+/// [`crate::kernel::extended`]).
 #[inline(always)]
 fn plain_sum(links: &[Link], xs: &[f64]) -> f64 {
     let mask = xs.len().wrapping_sub(1);

@@ -5,12 +5,13 @@ use crate::demo::Demonstration;
 use crate::dynamics::{Dynamics, Graph, NO_ACTION};
 use crate::error::{MaxEntError, Result};
 use crate::ext::Ext;
-use crate::features::{FeatureKind, Features};
+use crate::features::{FeatureKind, Features, Reward};
 use crate::kernel::extended::{self, ExtBackward, ExtRewards};
 use crate::kernel::log::{self, LogBackward, LogRewards};
 use crate::kernel::plain::{self, PlainBackward, PlainRewards};
 use crate::kernel::{Accumulator, Start};
 use crate::params::{FinalState, Kernel, Lengths, MaxEntParams};
+use crate::policy::SoftPolicy;
 use hirl_mdp::{ActionId, Mdp, StateId};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -923,6 +924,23 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         let mut acc = Accumulator::new(n, n_slots);
         self.forward(&prep, &back, goal, &start, &mut acc, None);
         Ok(self.expectation(&acc.visitation, acc.slots.as_deref()).0)
+    }
+
+    /// The reward `Φθ` of weights `theta` (per state, or per state and action).
+    ///
+    /// # Errors
+    /// Weights of the wrong length or not finite.
+    pub fn rewards(&self, theta: &[f64]) -> Result<Reward> {
+        self.features.rewards(theta)
+    }
+
+    /// The time-dependent soft-optimal policy of `theta` for `goal` (`None`: the model as it
+    /// is) over the problem's horizon.
+    ///
+    /// # Errors
+    /// As [`SoftPolicy::new`].
+    pub fn soft_policy(&self, theta: &[f64], goal: Option<StateId>) -> Result<SoftPolicy> {
+        SoftPolicy::new(self.model, self.features, theta, &self.params, goal)
     }
 
     /// The state distributions `D_0, …, D_h` of demonstration `demo`'s start, goal and

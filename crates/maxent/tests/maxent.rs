@@ -556,6 +556,21 @@ fn exponentiated_gradient_keeps_rewards_non_positive() {
         };
         assert_eq!(w[1].step, expect);
     }
+    // the learned outputs: rewards per state and the policy of the learned weights
+    let r = problem.rewards(&fit.theta).unwrap();
+    assert!(
+        (r.state(StateId(0))
+            - features
+                .state_row(StateId(0))
+                .iter()
+                .zip(&fit.theta)
+                .map(|(f, w)| f * w)
+                .sum::<f64>())
+        .abs()
+            < 1e-12
+    );
+    let pi = problem.soft_policy(&fit.theta, Some(goal)).unwrap();
+    assert_eq!(pi.horizon(), 30);
     let e = ExponentiatedGradient::default().fit(&problem, &vec![0.0; features.n_features()]);
     assert!(matches!(e, Err(MaxEntError::NonPositiveWeight { feature: 0, .. })));
 }

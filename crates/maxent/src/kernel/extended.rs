@@ -129,7 +129,14 @@ pub(crate) fn stride(n_nodes: usize) -> usize {
     n_nodes.next_power_of_two()
 }
 
-/// The values `E_k` for `k = 0..=k_max`, node-major per `k` (rows of [`stride`] entries).
+/// The distance between consecutive rows of a history: the stride and 64 entries more, so
+/// that the rows of two consecutive steps, read together, do not fall on the same cache
+/// sets (a power-of-two distance would make every pair of entries collide).
+pub(crate) fn pitch(n_nodes: usize) -> usize {
+    stride(n_nodes) + 64
+}
+
+/// The values `E_k` for `k = 0..=k_max`, node-major per `k` (rows of [`stride`] entries, [`pitch`] apart).
 #[derive(Debug, Clone, Default)]
 pub(crate) struct ExtBackward {
     pub(crate) n_nodes: usize,
@@ -144,8 +151,8 @@ impl ExtBackward {
     /// `E_k`, one entry per node and padding up to the stride.
     #[inline]
     pub(crate) fn at(&self, k: usize) -> &[Ext] {
-        let w = stride(self.n_nodes);
-        &self.values[k * w..(k + 1) * w]
+        let (w, p) = (stride(self.n_nodes), pitch(self.n_nodes));
+        &self.values[k * p..k * p + w]
     }
 
     /// `V_k(s)`.
@@ -294,9 +301,9 @@ pub(crate) fn backward(
     // can reach it with k steps to go, and no node that one can reach reads it
     let is_needed = |s: usize, k: usize| needed.is_none_or(|x| x[s] >= k as i64);
     // rows 1..=k_max are all written below; only row 0 needs its values
-    let w = stride(n);
-    buffer.resize((k_max + 1) * w, Ext::ONE);
-    buffer.truncate((k_max + 1) * w);
+    let (w, p) = (stride(n), pitch(n));
+    buffer.resize((k_max + 1) * p, Ext::ONE);
+    buffer.truncate((k_max + 1) * p);
     for s in 0..n {
         buffer[s] = if rewarded_final && !fixed[s] && Some(s) != goal {
             rw.mu[s]
@@ -314,8 +321,8 @@ pub(crate) fn backward(
     let mut hint = 0;
     let mut ratio: Vec<Ext> = Vec::new();
     for k in 1..=k_max {
-        let (done, rest) = out.values.split_at_mut(k * w);
-        let prev = &done[(k - 1) * w..];
+        let (done, rest) = out.values.split_at_mut(k * p);
+        let prev = &done[(k - 1) * p..(k - 1) * p + w];
         let cur = &mut rest[..n];
         if !ratio.is_empty() {
             // stationary: every later policy equals the current one; carry the increments

@@ -18,7 +18,7 @@
 
 use super::{Accumulator, PARALLEL_MIN_STATES, Start};
 use crate::dynamics::{Graph, NO_ACTION};
-use crate::kernel::extended::{Link, chunk_len, stride};
+use crate::kernel::extended::{Link, chunk_len, pitch, stride};
 use rayon::prelude::*;
 
 /// Values must stay in `[LO, HI]`: binary exponents in `[WINDOW_BOTTOM, WINDOW_TOP]`.
@@ -28,6 +28,11 @@ const WINDOW_BOTTOM: i64 = -900;
 const WINDOW_TOP: i64 = 999;
 /// Binary exponent the largest value of a step is brought to.
 const TOP: i64 = 600;
+/// Masses and messages below this are dropped, before they turn subnormal (whose
+/// arithmetic is about a hundred times slower): a mass below `1e-301` changes no result,
+/// and a message `h` below it carries at most `h w x ≤ 2^-1000 · 2^(TOP + growth)`, below
+/// `2^-390`, to any successor.
+const TINY: f64 = f64::from_bits(((1023 - 1000) as u64) << 52);
 
 /// `2^e` for `e ∈ [-1022, 1023]`, else `None`.
 fn pow2(e: i64) -> Option<f64> {
@@ -125,7 +130,7 @@ impl PlainRewards {
     }
 }
 
-/// The scaled values `x_k` for `k = 0..=last`, rows of [`stride`] entries.
+/// The scaled values `x_k` for `k = 0..=last`, rows of [`stride`] entries, [`pitch`] apart.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct PlainBackward {
     pub(crate) n_nodes: usize,
@@ -143,8 +148,8 @@ pub(crate) struct PlainBackward {
 impl PlainBackward {
     #[inline]
     pub(crate) fn at(&self, k: usize) -> &[f64] {
-        let w = stride(self.n_nodes);
-        &self.values[k * w..(k + 1) * w]
+        let (w, p) = (stride(self.n_nodes), pitch(self.n_nodes));
+        &self.values[k * p..k * p + w]
     }
 
     /// `V_k(s)` (beyond the last row, carried on with the stationary increment).
@@ -239,13 +244,13 @@ pub(crate) fn backward(
     mut buffer: Vec<f64>,
 ) -> Result<PlainBackward, Vec<f64>> {
     let n = g.n_nodes;
-    let w = stride(n);
+    let (w, p) = (stride(n), pitch(n));
     let is_needed = |s: usize, k: usize| needed.is_none_or(|x| x[s] >= k as i64);
     // the step k at which each node stops being needed; the goal is done apart
     let mut need_at: Vec<i64> = needed.map_or_else(|| vec![i64::MAX; n], <[i64]>::to_vec);
     let goal_need = goal.map_or(-1, |gl| std::mem::replace(&mut need_at[gl], -1));
-    buffer.resize((k_max + 1) * w, 1.0);
-    buffer.truncate((k_max + 1) * w);
+    buffer.resize((k_max + 1) * p, 1.0);
+    buffer.truncate((k_max + 1) * p);
     let mut top = i64::MIN;
     for s in 0..n {
         let v = match &rw.final_value {
@@ -275,8 +280,8 @@ pub(crate) fn backward(
         let Some(c) = pow2(-d) else {
             return Err(out.values);
         };
-        let (done, rest) = out.values.split_at_mut(k * w);
-        let prev = &done[(k - 1) * w..];
+        let (done, rest) = out.values.split_at_mut(k * p);
+        let prev = &done[(k - 1) * p..(k - 1) * p + w];
         let cur = &mut rest[..n];
         // every node in the sums: the window check on the extreme exponents (NaN has
         // exponent 1024, zero and subnormals -1023, so both fail it)
@@ -452,14 +457,18 @@ pub(crate) fn forward(
                 if first[i] > reach {
                     continue;
                 }
-                let d = x[i] * plain_sum(&rw.inc[ends[i] as usize..ends[i + 1] as usize], hs_ref);
+                let mut d = x[i] * plain_sum(&rw.inc[ends[i] as usize..ends[i + 1] as usize], hs_ref);
+                if d < TINY {
+                    d = 0.0;
+                }
                 if counted && cn[i] {
                     vout[i] += d;
                 }
                 if let Some(r) = rout.get_mut(i) {
                     *r = d;
                 }
-                hout[i] = d * mu[i] * next_c / xr[i];
+                let h = d * mu[i] * next_c / xr[i];
+                hout[i] = if h < TINY { 0.0 } else { h };
             }
         };
         let no_row: &mut [f64] = &mut [];

@@ -780,7 +780,11 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     /// number of threads.
     pub fn evaluate(&self, theta: &[f64]) -> Result<Evaluation> {
         let prep = self.prepare(theta)?;
-        let results: Vec<GroupResult> = self.groups.par_iter().map(|g| self.run_group(&prep, g)).collect();
+        let results: Vec<GroupResult> = if self.groups.len() > 1 && rayon::current_num_threads() > 1 {
+            self.groups.par_iter().map(|g| self.run_group(&prep, g)).collect()
+        } else {
+            self.groups.iter().map(|g| self.run_group(&prep, g)).collect()
+        };
         let n = self.dynamics.n_states;
         let k = self.features.n_features();
         let mut visitation = vec![0.0; n];

@@ -23,7 +23,7 @@
 //! moves by more than 256 binary orders in one step). Terminal states, the sink and the
 //! goal of a goal-conditioned group keep `E = 1` (`V = 0`).
 
-use super::{Accumulator, CHUNK, PARALLEL_MIN_STATES, Start};
+use super::{Accumulator, CHUNK, Start};
 use crate::dynamics::{Graph, NO_ACTION};
 use crate::ext::{Ext, ZERO_BAND, band_factor};
 use rayon::prelude::*;
@@ -311,7 +311,7 @@ pub(crate) fn backward(
             Ext::ONE
         };
     }
-    let parallel = n >= PARALLEL_MIN_STATES;
+    let parallel = super::parallel(n);
     let mut out = ExtBackward {
         n_nodes: n,
         values: buffer,
@@ -439,7 +439,7 @@ pub(crate) fn forward(
     let n = g.n_nodes;
     let h = start.horizon;
     let goal = spec.goal;
-    let parallel = n >= PARALLEL_MIN_STATES;
+    let parallel = super::parallel(n);
     let chunk = chunk_len(n);
     // g = μ α (normalised) per node; α itself is only needed at the goal, which keeps its
     // mass (α accumulates there) and passes none on (g = 0)

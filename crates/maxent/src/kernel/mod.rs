@@ -27,6 +27,12 @@ pub(crate) const PARALLEL_MIN_STATES: usize = 4096;
 /// States per parallel task.
 pub(crate) const CHUNK: usize = 1024;
 
+/// Whether a pass over `n` nodes runs in parallel: with enough nodes and more than one
+/// thread (with one, handing the work to the pool only costs context switches).
+pub(crate) fn parallel(n: usize) -> bool {
+    n >= PARALLEL_MIN_STATES && rayon::current_num_threads() > 1
+}
+
 /// Where a demonstration group starts and how long it runs.
 #[derive(Debug, Clone)]
 pub(crate) struct Start {

@@ -16,7 +16,7 @@
 //! `Σ D_t(s) π_k(a|s)`. Masses are absolute (`≤ 1`): a contribution that underflows is
 //! below `1e-300` and changes no result.
 
-use super::{Accumulator, PARALLEL_MIN_STATES, Start};
+use super::{Accumulator, Start};
 use crate::dynamics::{Graph, NO_ACTION};
 use crate::kernel::extended::{Link, chunk_len, pitch, stride};
 use rayon::prelude::*;
@@ -262,7 +262,7 @@ pub(crate) fn backward(
             top = top.max(exponent(v));
         }
     }
-    let parallel = n >= PARALLEL_MIN_STATES;
+    let parallel = super::parallel(n);
     let mut out = PlainBackward {
         n_nodes: n,
         values: buffer,
@@ -374,7 +374,7 @@ pub(crate) fn forward(
     let n = g.n_nodes;
     let h = start.horizon;
     let goal = spec.goal;
-    let parallel = n >= PARALLEL_MIN_STATES;
+    let parallel = super::parallel(n);
     let chunk = chunk_len(n);
     let counts = |t: usize| t < h || spec.counts_final;
     let counted_node: Vec<bool> = (0..n).map(|s| spec.live[s] && Some(s) != goal).collect();

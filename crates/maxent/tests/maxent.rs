@@ -748,3 +748,24 @@ fn log_likelihood_per_step_divides_by_the_decisions() {
     assert!(e.log_likelihood < 0.0);
     assert!((e.log_likelihood_per_step() - e.log_likelihood / 3.0).abs() < 1e-15);
 }
+
+#[test]
+fn the_plain_path_handles_irregular_degrees() {
+    // a hub: state 0 has 20 actions to states 1..=20, each of which has two actions, back
+    // to the hub or on to the next state; rows this uneven take the sparse layout
+    let (n, a) = (21, 20);
+    let mut b = FiniteMdp::builder(n, a);
+    for k in 0..a {
+        b.transition(0, k, k + 1, 1.0, 0.0);
+    }
+    for s in 1..n {
+        b.transition(s, 0, 0, 1.0, 0.0);
+        b.transition(s, 1, s % (n - 1) + 1, 1.0, 0.0);
+    }
+    let model = b.build().unwrap();
+    let features = Features::state(n, 2, random_features(n, 2, 31)).unwrap();
+    let params = MaxEntParams::new(9);
+    let demos = sampled_demos(&model, &features, &random_theta(2, 32), &params, None, 5, 33);
+    let extended = assert_kernels_agree(&model, &features, &demos, &params, &random_theta(2, 34), "hub");
+    assert!(!extended);
+}

@@ -47,6 +47,76 @@ fn exponent(x: f64) -> i64 {
     (((x.to_bits() >> 52) & 0x7ff) as i64) - 1023
 }
 
+/// The links of every node padded to one fixed count `width` (a self-link of weight 0
+/// fills), node `s` at `links[s · width..]`: no per-node ranges, and sums whose length the
+/// compiler knows. Used when the degrees are nearly uniform (grids).
+#[derive(Debug, Clone)]
+pub(crate) struct Dense {
+    pub(crate) width: usize,
+    pub(crate) links: Vec<Link>,
+}
+
+/// The widest row with a compiled kernel.
+const DENSE_MAX: usize = 16;
+
+impl Dense {
+    /// The dense form of CSR links `links` with node ranges `starts` (links of weight 0,
+    /// the CSR padding among them, left out), or `None` when the largest degree exceeds
+    /// [`DENSE_MAX`] or the rows would pad the mean degree by more than 4.
+    fn new(starts: &[u32], links: &[Link]) -> Option<Self> {
+        let n = starts.len() - 1;
+        let row = |s: usize| {
+            links[starts[s] as usize..starts[s + 1] as usize]
+                .iter()
+                .filter(|l| l.w != 0.0)
+        };
+        // an even width: the sums run in pairs
+        let width = (0..n).map(|s| row(s).count()).max()?.max(1).next_multiple_of(2);
+        let real: usize = (0..n).map(|s| row(s).count()).sum();
+        // a padded link costs less than the range, slicing and loop set-up of a sparse row
+        // (about four links' worth)
+        if width > DENSE_MAX || width * n > real + 4 * n {
+            return None;
+        }
+        let mut dense = Vec::with_capacity(width * n);
+        for s in 0..n {
+            dense.extend(row(s));
+            dense.resize((s + 1) * width, Link { w: 0.0, node: s as u32 });
+        }
+        Some(Self { width, links: dense })
+    }
+}
+
+/// `Σ w x` over one fixed, even-width row (its length known to the compiler, the loop
+/// unrolled).
+#[inline(always)]
+fn dense_sum<const W: usize>(row: &[Link; W], xs: &[f64]) -> f64 {
+    let mask = xs.len().wrapping_sub(1);
+    let (mut a0, mut a1) = (0.0, 0.0);
+    for j in 0..W / 2 {
+        a0 += row[2 * j].w * xs[row[2 * j].node as usize & mask];
+        a1 += row[2 * j + 1].w * xs[row[2 * j + 1].node as usize & mask];
+    }
+    a0 + a1
+}
+
+/// Calls `$body!(rows)` with the rows of `$dense` as `&[[Link; W]]` for its (even) width.
+macro_rules! with_width {
+    ($dense:expr, $body:ident) => {{
+        let d: &Dense = $dense;
+        match d.width {
+            2 => $body!(d.links.as_chunks::<2>().0),
+            4 => $body!(d.links.as_chunks::<4>().0),
+            6 => $body!(d.links.as_chunks::<6>().0),
+            8 => $body!(d.links.as_chunks::<8>().0),
+            10 => $body!(d.links.as_chunks::<10>().0),
+            12 => $body!(d.links.as_chunks::<12>().0),
+            14 => $body!(d.links.as_chunks::<14>().0),
+            _ => $body!(d.links.as_chunks::<16>().0),
+        }
+    }};
+}
+
 /// Rewards of one weight vector laid out for the plain kernel.
 #[derive(Debug, Clone)]
 pub(crate) struct PlainRewards {
@@ -60,6 +130,9 @@ pub(crate) struct PlainRewards {
     pub(crate) growth: i64,
     /// `e^{r(s)}` for a rewarded final state (`None` otherwise).
     pub(crate) final_value: Option<Vec<f64>>,
+    /// `out` and `inc` in fixed-width rows, when the degrees allow.
+    pub(crate) dense_out: Option<Dense>,
+    pub(crate) dense_inc: Option<Dense>,
 }
 
 impl PlainRewards {
@@ -126,6 +199,8 @@ impl PlainRewards {
             q,
             growth,
             final_value,
+            dense_out: Dense::new(&graph.edge_start, out),
+            dense_inc: Dense::new(&graph.pred_start, inc),
         })
     }
 }
@@ -231,6 +306,26 @@ fn is_stationary(
     true
 }
 
+/// One backward step over a run of nodes: `x = sum(i) μ c` for each node needed at step
+/// `k`; returns the largest and smallest binary exponents written (the window check: NaN
+/// has exponent 1024, zero and subnormals -1023, so both fail it).
+#[inline(always)]
+fn back_nodes(part: &mut [f64], need: &[i64], mu: &[f64], k: usize, c: f64, sum: impl Fn(usize) -> f64) -> (i64, i64) {
+    let (mut top, mut bottom) = (i64::MIN, i64::MAX);
+    let kk = k as i64;
+    for i in 0..part.len() {
+        if need[i] < kk {
+            continue;
+        }
+        let v = sum(i) * mu[i] * c;
+        let e = exponent(v);
+        top = top.max(e);
+        bottom = bottom.min(e);
+        part[i] = v;
+    }
+    (top, bottom)
+}
+
 /// The backward pass of one group, or `None` when a value leaves the window.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn backward(
@@ -286,23 +381,24 @@ pub(crate) fn backward(
         // every node in the sums: the window check on the extreme exponents (NaN has
         // exponent 1024, zero and subnormals -1023, so both fail it)
         let body = |base: usize, part: &mut [f64]| -> (i64, i64) {
-            let (mut top, mut bottom) = (i64::MIN, i64::MAX);
             let len = part.len();
-            let mu = &rw.mu[base..base + len];
-            let ends = &g.edge_start[base..=base + len];
             let need = &need_at[base..base + len];
-            let kk = k as i64;
-            for i in 0..len {
-                if need[i] < kk {
-                    continue;
-                }
-                let v = plain_sum(&rw.out[ends[i] as usize..ends[i + 1] as usize], prev) * mu[i] * c;
-                let e = exponent(v);
-                top = top.max(e);
-                bottom = bottom.min(e);
-                part[i] = v;
+            let mu = &rw.mu[base..base + len];
+            macro_rules! dense_rows {
+                ($rows:expr) => {{
+                    let rows = &$rows[base..base + len];
+                    back_nodes(part, need, mu, k, c, |i| dense_sum(&rows[i], prev))
+                }};
             }
-            (top, bottom)
+            match &rw.dense_out {
+                Some(dense) => with_width!(dense, dense_rows),
+                None => {
+                    let ends = &g.edge_start[base..=base + len];
+                    back_nodes(part, need, mu, k, c, |i| {
+                        plain_sum(&rw.out[ends[i] as usize..ends[i + 1] as usize], prev)
+                    })
+                }
+            }
         };
         let (mut t, mut b) = if parallel {
             let chunk = chunk_len(n);
@@ -348,6 +444,47 @@ pub(crate) fn backward(
         }
     }
     Ok(out)
+}
+
+/// The per-node inputs of one forward step over a run of nodes.
+struct ForwardNodes<'a> {
+    /// Successor values of the step's policy.
+    x: &'a [f64],
+    mu: &'a [f64],
+    counted_node: &'a [bool],
+    first: &'a [u32],
+    /// Values of the next step's policy, to turn the new mass into messages.
+    next_row: &'a [f64],
+    reach: u32,
+    counted: bool,
+    next_c: f64,
+}
+
+impl ForwardNodes<'_> {
+    /// `D = x · sum(i)` for each node reachable by now, its visitation, and its message
+    /// `h = D μ c / x'` for the next step; `rout`, when not empty, gets every `D`.
+    #[inline(always)]
+    fn run(&self, hout: &mut [f64], vout: &mut [f64], rout: &mut [f64], sum: impl Fn(usize) -> f64) {
+        let len = hout.len();
+        let vout = &mut vout[..len];
+        for i in 0..len {
+            if self.first[i] > self.reach {
+                continue;
+            }
+            let mut d = self.x[i] * sum(i);
+            if d < TINY {
+                d = 0.0;
+            }
+            if self.counted && self.counted_node[i] {
+                vout[i] += d;
+            }
+            if let Some(r) = rout.get_mut(i) {
+                *r = d;
+            }
+            let h = d * self.mu[i] * self.next_c / self.next_row[i];
+            hout[i] = if h < TINY { 0.0 } else { h };
+        }
+    }
 }
 
 /// What one forward pass needs besides the rewards.
@@ -446,29 +583,30 @@ pub(crate) fn forward(
         let hs_ref = &hs;
         let sweep = |base: usize, hout: &mut [f64], vout: &mut [f64], rout: &mut [f64]| {
             let len = hout.len();
-            let vout = &mut vout[..len];
-            let x = &x_next[base..base + len];
-            let mu = &rw.mu[base..base + len];
-            let cn = &counted_node[base..base + len];
-            let first = &reach_at[base..base + len];
-            let ends = &g.pred_start[base..=base + len];
-            let xr = &next_row[base..base + len];
-            for i in 0..len {
-                if first[i] > reach {
-                    continue;
+            let nodes = ForwardNodes {
+                x: &x_next[base..base + len],
+                mu: &rw.mu[base..base + len],
+                counted_node: &counted_node[base..base + len],
+                first: &reach_at[base..base + len],
+                next_row: &next_row[base..base + len],
+                reach,
+                counted,
+                next_c,
+            };
+            macro_rules! dense_rows {
+                ($rows:expr) => {{
+                    let rows = &$rows[base..base + len];
+                    nodes.run(hout, vout, rout, |i| dense_sum(&rows[i], hs_ref))
+                }};
+            }
+            match &rw.dense_inc {
+                Some(dense) => with_width!(dense, dense_rows),
+                None => {
+                    let ends = &g.pred_start[base..=base + len];
+                    nodes.run(hout, vout, rout, |i| {
+                        plain_sum(&rw.inc[ends[i] as usize..ends[i + 1] as usize], hs_ref)
+                    })
                 }
-                let mut d = x[i] * plain_sum(&rw.inc[ends[i] as usize..ends[i + 1] as usize], hs_ref);
-                if d < TINY {
-                    d = 0.0;
-                }
-                if counted && cn[i] {
-                    vout[i] += d;
-                }
-                if let Some(r) = rout.get_mut(i) {
-                    *r = d;
-                }
-                let h = d * mu[i] * next_c / xr[i];
-                hout[i] = if h < TINY { 0.0 } else { h };
             }
         };
         let no_row: &mut [f64] = &mut [];

@@ -113,7 +113,7 @@ pub struct Distributions {
 /// Per weight vector, the rewards laid out for the kernel that runs.
 enum Prepared {
     /// The fast kernel: extended-range rewards, and the plain-double ones when they fit.
-    Fast(ExtRewards, Option<PlainRewards>),
+    Fast(ExtRewards, Option<Box<PlainRewards>>),
     Log(LogRewards),
 }
 
@@ -628,7 +628,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 let plain = (self.params.kernel == Kernel::Auto)
                     .then(|| {
                         let rewarded = (self.params.final_state == FinalState::Rewarded).then_some(rows.as_slice());
-                        PlainRewards::new(g, &self.fixed_nodes, &best, &ext.out, &ext.inc, rewarded)
+                        PlainRewards::new(g, &self.fixed_nodes, &best, &ext.out, &ext.inc, rewarded).map(Box::new)
                     })
                     .flatten();
                 Prepared::Fast(ext, plain)

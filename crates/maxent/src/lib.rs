@@ -18,7 +18,10 @@
 //! ∇ℓ(θ) = f̃ − Σ_t γ^t Σ_s D_t(s) φ(s)      (f̃: the demonstrations' mean feature counts).
 //! ```
 //!
-//! The gradient is that of the mean causal log-likelihood of the demonstrations
+//! This is the "softened MDP" of the thesis (eq. 2.16–2.17: `Q = R + V(T(s,a))`,
+//! `V = softmax_a Q`, `π = e^{Q − V}`) with the time index made explicit, and its gradient
+//! the difference of empirical and expected feature counts that the thesis describes (section
+//! 2.4). The gradient is that of the mean causal log-likelihood of the demonstrations
 //! ([`MaxEntProblem::evaluate`]), which is concave in `θ`. **On deterministic dynamics this
 //! is Ziebart et al. (2008)'s Maximum Entropy IRL**: the soft-optimal path distribution
 //! `P(ζ) ∝ exp(θᵀf_ζ)` and the causal one coincide.

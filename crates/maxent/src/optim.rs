@@ -330,8 +330,9 @@ impl ExponentiatedGradient {
 }
 
 /// Limited-memory BFGS ascent with a backtracking (Armijo) line search, for unconstrained
-/// weights. The log-likelihood is concave in `θ`, so the curvature pairs it keeps are
-/// those with `sᵀy > 0`; an update whose line search fails restarts from the gradient.
+/// weights (Nocedal & Wright, *Numerical Optimization*, 2nd ed., algorithms 7.4–7.5). The
+/// log-likelihood is concave in `θ`, so the curvature pairs it keeps are those with
+/// `sᵀy > 0`; an update whose line search fails restarts from the gradient.
 ///
 /// # Example
 /// ```

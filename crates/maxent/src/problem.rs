@@ -14,7 +14,7 @@ use crate::params::{FinalState, Kernel, Lengths, MaxEntParams};
 use crate::policy::SoftPolicy;
 use hirl_mdp::{ActionId, Mdp, StateId};
 use rayon::prelude::*;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 /// The rewards `rows = Φθ` per action slot of `d`, for the log-space kernel.
 pub(crate) fn log_rewards(d: &Dynamics, kind: FeatureKind, rows: &[f64], final_state: FinalState) -> LogRewards {
@@ -112,9 +112,25 @@ pub struct Distributions {
 
 /// Per weight vector, the rewards laid out for the kernel that runs.
 enum Prepared {
-    /// The fast kernel: extended-range rewards, and the plain-double ones when they fit.
-    Fast(ExtRewards, Option<Box<PlainRewards>>),
+    Fast(Box<FastPrepared>),
     Log(LogRewards),
+}
+
+/// The rewards of the fast kernel: for plain doubles when they fit, and for extended range,
+/// laid out only if a pass needs it.
+struct FastPrepared {
+    plain: Option<PlainRewards>,
+    ext: OnceLock<ExtRewards>,
+    best: Vec<f64>,
+    w: Vec<f64>,
+    ln_w: Vec<f64>,
+}
+
+impl FastPrepared {
+    fn ext(&self, g: &Graph, fixed: &[bool]) -> &ExtRewards {
+        self.ext
+            .get_or_init(|| ExtRewards::new(g, fixed, &self.best, &self.w, self.ln_w.clone()))
+    }
 }
 
 enum Backward {
@@ -624,14 +640,20 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 } else {
                     g.edge_mult.clone()
                 };
-                let ext = ExtRewards::new(g, &self.fixed_nodes, &best, w, ln_w);
                 let plain = (self.params.kernel == Kernel::Auto)
                     .then(|| {
                         let rewarded = (self.params.final_state == FinalState::Rewarded).then_some(rows.as_slice());
-                        PlainRewards::new(g, &self.fixed_nodes, &best, &ext.out, &ext.inc, rewarded).map(Box::new)
+                        let (out, inc) = extended::links(g, &w);
+                        PlainRewards::new(g, &self.fixed_nodes, &best, out, inc, rewarded)
                     })
                     .flatten();
-                Prepared::Fast(ext, plain)
+                Prepared::Fast(Box::new(FastPrepared {
+                    plain,
+                    ext: OnceLock::new(),
+                    best,
+                    w,
+                    ln_w,
+                }))
             }
             None => Prepared::Log(log_rewards(d, self.features.kind(), &rows, self.params.final_state)),
         })
@@ -642,8 +664,8 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     fn backward(&self, prep: &Prepared, goal: Option<usize>, k_max: usize, needed: Option<&[i64]>) -> Backward {
         let tol = self.params.stationarity_tolerance;
         match (prep, &self.graph) {
-            (Prepared::Fast(rw, plain), Some(g)) => {
-                if let Some(prw) = plain {
+            (Prepared::Fast(fp), Some(g)) => {
+                if let Some(prw) = &fp.plain {
                     let buffer = take(&self.pool_plain);
                     match plain::backward(g, prw, &self.fixed_nodes, goal, k_max, tol, needed, buffer) {
                         Ok(b) => return Backward::Plain(b),
@@ -653,7 +675,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 }
                 Backward::Extended(extended::backward(
                     g,
-                    rw,
+                    fp.ext(g, &self.fixed_nodes),
                     &self.fixed_nodes,
                     goal,
                     k_max,
@@ -689,7 +711,10 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         let counts_final = self.params.final_state.counts_final();
         let per_slot = self.features.kind() == FeatureKind::StateAction;
         match (prep, back, &self.graph) {
-            (Prepared::Fast(_, Some(rw)), Backward::Plain(b), Some(graph)) => {
+            (Prepared::Fast(fp), Backward::Plain(b), Some(graph)) => {
+                let Some(rw) = &fp.plain else {
+                    unreachable!("a plain backward pass comes from plain rewards")
+                };
                 let spec = plain::ForwardSpec {
                     graph,
                     live: &self.live_nodes,
@@ -699,7 +724,8 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 };
                 plain::forward(&spec, rw, b, start, start.dist.as_deref(), acc, record);
             }
-            (Prepared::Fast(rw, _), Backward::Extended(b), Some(graph)) => {
+            (Prepared::Fast(fp), Backward::Extended(b), Some(graph)) => {
+                let rw = fp.ext(graph, &self.fixed_nodes);
                 let spec = extended::ForwardSpec {
                     graph,
                     live: &self.live_nodes,

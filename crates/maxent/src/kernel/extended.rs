@@ -60,23 +60,12 @@ pub(crate) struct ExtRewards {
 impl ExtRewards {
     /// From the best reward `r̄(s)` of each state and the weight `w_e` of each edge, with
     /// its logarithm `ln_w` (`-∞` for padding).
-    pub(crate) fn new(graph: &Graph, fixed: &[bool], best: &[f64], w: Vec<f64>, ln_w: Vec<f64>) -> Self {
+    pub(crate) fn new(graph: &Graph, fixed: &[bool], best: &[f64], w: &[f64], ln_w: Vec<f64>) -> Self {
         let n = graph.n_nodes;
         let mu = (0..n)
             .map(|s| Ext::from_ln(if fixed[s] { 0.0 } else { best[s] }))
             .collect();
-        let out = graph
-            .edge_next
-            .iter()
-            .zip(&w)
-            .map(|(&node, &w)| Link { w, node })
-            .collect();
-        let inc = (0..graph.pred_src.len())
-            .map(|j| Link {
-                w: graph.pred_weight(&w, j),
-                node: graph.pred_src[j],
-            })
-            .collect();
+        let (out, inc) = links(graph, w);
         let ln_inc = (0..graph.pred_src.len())
             .map(|j| match graph.pred_edge[j] {
                 crate::dynamics::NO_EDGE => f64::NEG_INFINITY,
@@ -91,6 +80,24 @@ impl ExtRewards {
             ln_inc,
         }
     }
+}
+
+/// The out-links (edge order) and in-links (predecessor order) of `graph` with edge
+/// weights `w`.
+pub(crate) fn links(graph: &Graph, w: &[f64]) -> (Vec<Link>, Vec<Link>) {
+    let out = graph
+        .edge_next
+        .iter()
+        .zip(w)
+        .map(|(&node, &w)| Link { w, node })
+        .collect();
+    let inc = (0..graph.pred_src.len())
+        .map(|j| Link {
+            w: graph.pred_weight(w, j),
+            node: graph.pred_src[j],
+        })
+        .collect();
+    (out, inc)
 }
 
 /// `Σ w x` over `links` (even in number) of the values `xs`, aligned to band `e0`: the

@@ -142,8 +142,8 @@ impl PlainRewards {
         graph: &Graph,
         fixed: &[bool],
         best: &[f64],
-        out: &[Link],
-        inc: &[Link],
+        out: Vec<Link>,
+        inc: Vec<Link>,
         rewarded: Option<&[f64]>,
     ) -> Option<Self> {
         let n = graph.n_nodes;
@@ -192,15 +192,16 @@ impl PlainRewards {
             }
             None => None,
         };
+        let (dense_out, dense_inc) = (Dense::new(&graph.edge_start, &out), Dense::new(&graph.pred_start, &inc));
         Some(Self {
             mu,
-            out: out.to_vec(),
-            inc: inc.to_vec(),
+            out,
+            inc,
             q,
             growth,
             final_value,
-            dense_out: Dense::new(&graph.edge_start, out),
-            dense_inc: Dense::new(&graph.pred_start, inc),
+            dense_out,
+            dense_inc,
         })
     }
 }

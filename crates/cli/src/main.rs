@@ -29,6 +29,8 @@ enum Command {
     Subgoals(commands::subgoals::Args),
     /// Partition the states of an MDP for its actions or options (δ-stable, ε-reward).
     Partition(commands::partition::Args),
+    /// Learn reward weights from demonstrations by MaxEnt IRL.
+    Irl(commands::irl::Args),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -40,6 +42,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Solve(args) => commands::solve::run(&args),
         Command::Subgoals(args) => commands::subgoals::run(&args),
         Command::Partition(args) => commands::partition::run(&args),
+        Command::Irl(args) => commands::irl::run(&args),
     }
 }
 

@@ -1,6 +1,7 @@
 //! `cargo xtask compare-peers WHAT`: the same problems through hirl and the references.
 
 mod betweenness;
+mod maxent;
 mod vi;
 
 use anyhow::Result;
@@ -21,12 +22,15 @@ enum What {
     Vi(vi::Args),
     /// Betweenness centrality against networkx.
     Betweenness(betweenness::Args),
+    /// MaxEnt IRL iterations against the numpy reference.
+    Maxent(maxent::Args),
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     match &args.what {
         What::Vi(a) => vi::run(a),
         What::Betweenness(a) => betweenness::run(a),
+        What::Maxent(a) => maxent::run(a),
     }
 }
 

@@ -5,6 +5,7 @@
 //! the figure the document reports), `metrics.json`, and figures as SVG and PNG.
 
 mod four_rooms;
+mod maxent_recovery;
 mod subgoal_common;
 mod three_rooms;
 mod two_rooms;
@@ -76,6 +77,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "four-rooms",
         about: "subgoals of the four-rooms world over several start/goal pairs, beside betweenness",
         run: four_rooms::run,
+    },
+    Experiment {
+        name: "maxent-recovery",
+        about: "MaxEnt IRL recovers known grid rewards: EVD, policy agreement, visitation gap vs demonstrations",
+        run: maxent_recovery::run,
     },
 ];
 

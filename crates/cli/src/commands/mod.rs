@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub(crate) mod irl;
 pub(crate) mod partition;
 pub(crate) mod solve;
 pub(crate) mod subgoals;

@@ -1,52 +1,10 @@
 //! `hirl solve` end to end: outputs, and one-line errors with exit status 2 on bad input.
 
+mod common;
+
+use common::*;
+
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn fixtures() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
-}
-
-/// Runs `hirl` with `args`; returns (exit code, stdout, stderr).
-fn hirl(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hirl"))
-        .args(args)
-        .output()
-        .expect("run hirl");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8(out.stdout).unwrap(),
-        String::from_utf8(out.stderr).unwrap(),
-    )
-}
-
-/// A scratch file holding `text`, unique to this test.
-fn scratch(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hirl-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-/// Checks that `args` fail with status 2 and exactly one stderr line starting with
-/// `error:` and containing every fragment of `expected`.
-fn check_error(args: &[&str], expected: &[&str]) {
-    let (code, stdout, stderr) = hirl(args);
-    assert_eq!(code, 2, "args {args:?}: stderr {stderr}");
-    assert!(stdout.is_empty(), "args {args:?}: stdout {stdout}");
-    let lines: Vec<&str> = stderr.lines().collect();
-    assert_eq!(lines.len(), 1, "args {args:?}: stderr {stderr:?}");
-    assert!(lines[0].starts_with("error: "), "{}", lines[0]);
-    for frag in expected {
-        assert!(lines[0].contains(frag), "{:?} lacks {frag:?}", lines[0]);
-    }
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 #[test]
 fn solve_prints_the_documented_keys_and_matches_the_reference() {

@@ -447,7 +447,6 @@ pub(crate) fn forward(
     let h = start.horizon;
     let goal = spec.goal;
     let parallel = super::parallel(n);
-    let chunk = chunk_len(n);
     // g = μ α (normalised) per node; α itself is only needed at the goal, which keeps its
     // mass (α accumulates there) and passes none on (g = 0)
     let mut gs = vec![Ext::ZERO; stride(n)];
@@ -542,21 +541,14 @@ pub(crate) fn forward(
                 gout[i] = Ext::normalize(mu.m * m, mu.e + band);
             }
         };
-        let no_row: &mut [f64] = &mut [];
-        if parallel && !recording {
-            next_gs[..n]
-                .par_chunks_mut(chunk)
-                .zip(vis.par_chunks_mut(chunk))
-                .enumerate()
-                .for_each(|(c, (go, v))| sweep(c * chunk, go, v, &mut []));
-        } else {
-            sweep(
-                0,
-                &mut next_gs[..n],
-                &mut vis,
-                if recording { &mut row } else { no_row },
-            );
-        }
+        super::sweep_nodes(
+            parallel,
+            n,
+            &mut next_gs,
+            &mut vis,
+            recording.then_some(row.as_mut_slice()),
+            sweep,
+        );
         if let Some(gl) = goal {
             // the goal keeps its mass and passes none on
             let (m, band) = fwd_node(&rw.inc[g.preds(gl)], &rw.ln_inc[g.preds(gl)], &gs, alpha_goal.e);

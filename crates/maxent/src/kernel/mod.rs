@@ -21,6 +21,9 @@ pub(crate) mod extended;
 pub(crate) mod log;
 pub(crate) mod plain;
 
+use extended::chunk_len;
+use rayon::prelude::*;
+
 /// States at and above which a pass runs its states in parallel (results do not depend on
 /// it).
 pub(crate) const PARALLEL_MIN_STATES: usize = 4096;
@@ -31,6 +34,30 @@ pub(crate) const CHUNK: usize = 1024;
 /// thread (with one, handing the work to the pool only costs context switches).
 pub(crate) fn parallel(n: usize) -> bool {
     n >= PARALLEL_MIN_STATES && rayon::current_num_threads() > 1
+}
+
+/// Runs one forward step's `sweep(base, messages, visitation, row)` over all `n` nodes:
+/// in parallel chunks when `parallel` and nothing is recorded, else in one call that also
+/// fills the recorded `row` (empty when not recording).
+pub(crate) fn sweep_nodes<T: Send>(
+    parallel: bool,
+    n: usize,
+    messages: &mut [T],
+    visitation: &mut [f64],
+    row: Option<&mut [f64]>,
+    sweep: impl Fn(usize, &mut [T], &mut [f64], &mut [f64]) + Sync,
+) {
+    match row {
+        None if parallel => {
+            let chunk = chunk_len(n);
+            messages[..n]
+                .par_chunks_mut(chunk)
+                .zip(visitation.par_chunks_mut(chunk))
+                .enumerate()
+                .for_each(|(i, (m, v))| sweep(i * chunk, m, v, &mut []));
+        }
+        row => sweep(0, &mut messages[..n], visitation, row.unwrap_or(&mut [])),
+    }
 }
 
 /// Where a demonstration group starts and how long it runs.

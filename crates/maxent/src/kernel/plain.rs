@@ -513,7 +513,6 @@ pub(crate) fn forward(
     let h = start.horizon;
     let goal = spec.goal;
     let parallel = super::parallel(n);
-    let chunk = chunk_len(n);
     let counts = |t: usize| t < h || spec.counts_final;
     let counted_node: Vec<bool> = (0..n).map(|s| spec.live[s] && Some(s) != goal).collect();
     let reach_at: Vec<u32> = match dist {
@@ -610,21 +609,14 @@ pub(crate) fn forward(
                 }
             }
         };
-        let no_row: &mut [f64] = &mut [];
-        if parallel && !recording {
-            next_hs[..n]
-                .par_chunks_mut(chunk)
-                .zip(vis.par_chunks_mut(chunk))
-                .enumerate()
-                .for_each(|(i, (ho, vo))| sweep(i * chunk, ho, vo, &mut []));
-        } else {
-            sweep(
-                0,
-                &mut next_hs[..n],
-                &mut vis,
-                if recording { &mut row } else { no_row },
-            );
-        }
+        super::sweep_nodes(
+            parallel,
+            n,
+            &mut next_hs,
+            &mut vis,
+            recording.then_some(row.as_mut_slice()),
+            sweep,
+        );
         if let Some(gl) = goal {
             // the goal keeps its mass and passes none on
             let arriving = x_next[gl] * plain_sum(links_of(&rw.inc, &g.pred_start[gl..=gl + 1]), &hs);

@@ -76,6 +76,29 @@ pub struct Fit {
     pub history: Vec<FitStep>,
 }
 
+impl Fit {
+    /// The fit at `theta` (with the stopping rule's `grad_norm`), evaluated as `evaluation`, after `history` (its length is the
+    /// number of updates tried).
+    fn finish(
+        theta: Vec<f64>,
+        grad_norm: f64,
+        evaluation: Evaluation,
+        evaluations: usize,
+        converged: bool,
+        history: Vec<FitStep>,
+    ) -> Self {
+        Self {
+            theta,
+            evaluation,
+            grad_norm,
+            iterations: history.len(),
+            evaluations,
+            converged,
+            history,
+        }
+    }
+}
+
 fn evaluate_finite<M: Mdp + ?Sized>(problem: &MaxEntProblem<'_, M>, theta: &[f64]) -> Result<Option<Evaluation>> {
     if theta.iter().any(|x| !x.is_finite()) {
         return Ok(None);
@@ -164,15 +187,14 @@ impl GradientAscent {
                 break;
             }
         }
-        Ok(Fit {
-            grad_norm: eval.grad_norm,
+        Ok(Fit::finish(
             theta,
-            evaluation: eval,
-            iterations: history.len(),
+            eval.grad_norm,
+            eval,
             evaluations,
             converged,
             history,
-        })
+        ))
     }
 }
 
@@ -317,15 +339,7 @@ impl ExponentiatedGradient {
                 }
             }
         }
-        Ok(Fit {
-            theta,
-            evaluation: eval,
-            grad_norm: norm,
-            iterations: history.len(),
-            evaluations,
-            converged,
-            history,
-        })
+        Ok(Fit::finish(theta, norm, eval, evaluations, converged, history))
     }
 }
 
@@ -499,15 +513,14 @@ impl Lbfgs {
                 break;
             }
         }
-        Ok(Fit {
-            grad_norm: eval.grad_norm,
+        Ok(Fit::finish(
             theta,
-            evaluation: eval,
-            iterations: history.len(),
+            eval.grad_norm,
+            eval,
             evaluations,
             converged,
             history,
-        })
+        ))
     }
 }
 

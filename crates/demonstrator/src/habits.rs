@@ -1,0 +1,302 @@
+//! Who the demonstrator is on a given day: its body, its gait, and its noisy preferences —
+//! which object it takes next (by distance, by the order it likes to carry kinds of things,
+//! by colour), which shelf it puts things on, how often it hesitates or detours. Also the
+//! initial states it starts from.
+
+use crate::layout::Body;
+use crate::walk::Gait;
+use hirl_scene::{Goal, Location, Object, ObjectKind, Point, Scene, Task, WorldState, Zone};
+use rand::{Rng, RngExt};
+
+/// One demonstrator's habits, drawn afresh for every demonstration.
+#[derive(Debug, Clone)]
+pub(crate) struct Personality {
+    pub(crate) body: Body,
+    pub(crate) gait: Gait,
+    /// Liking for carrying each kind first (added to the score).
+    pub(crate) kind_bias: [f64; 3],
+    /// Rank of each colour in the order it picks colours (0 = favourite).
+    pub(crate) color_rank: [usize; 4],
+    /// Score lost per colour rank.
+    pub(crate) color_weight: f64,
+    /// Score lost per metre walked.
+    pub(crate) distance_weight: f64,
+    /// Scale of the random part of a choice.
+    pub(crate) temperature: f64,
+    /// Probability of putting a cup / plate / jug or bowl on the small shelf rather than the
+    /// big one, when both accept it.
+    pub(crate) small_shelf: [f64; 3],
+    /// Probability of a hesitation on a walk.
+    pub(crate) hesitate: f64,
+    /// Probability of a detour on a walk.
+    pub(crate) detour: f64,
+    /// Where a held object is relative to the hip: forward, left, height (metres).
+    pub(crate) carry: (f64, f64, f64),
+    /// Duration of a lift or a placement, seconds.
+    pub(crate) handling_s: (f64, f64),
+    /// Pause before a grasp and after a release, seconds.
+    pub(crate) pause_s: (f64, f64),
+}
+
+impl Personality {
+    pub(crate) fn sample(scene: &Scene, rng: &mut impl Rng) -> Personality {
+        let clearance = scene.person().radius + rng.random_range(0.03..0.08);
+        let mut color_rank = [0, 1, 2, 3];
+        for i in (1..4).rev() {
+            color_rank.swap(i, rng.random_range(0..=i));
+        }
+        Personality {
+            body: Body {
+                clearance,
+                stand_off: clearance + rng.random_range(0.02..0.06),
+                reach: rng.random_range(0.70..0.80),
+            },
+            gait: Gait {
+                speed: rng.random_range(1.0..1.35),
+                accel: rng.random_range(0.7..1.1),
+                lateral_accel: rng.random_range(0.6..1.0),
+                corner: rng.random_range(0.25..0.45),
+                sway: rng.random_range(0.015..0.03),
+                bob: rng.random_range(0.01..0.02),
+                stride_hz: rng.random_range(0.85..1.0),
+                hip_height: rng.random_range(0.92..1.05),
+            },
+            kind_bias: [0; 3].map(|_| rng.random_range(-0.6..0.6)),
+            color_rank,
+            color_weight: rng.random_range(0.0..0.5),
+            distance_weight: rng.random_range(0.6..1.4),
+            temperature: rng.random_range(0.15..0.5),
+            small_shelf: [0; 3].map(|_| rng.random_range(0.15..0.85)),
+            hesitate: rng.random_range(0.03..0.15),
+            detour: rng.random_range(0.02..0.1),
+            carry: (
+                rng.random_range(0.25..0.35),
+                rng.random_range(-0.15..0.15),
+                rng.random_range(0.90..1.00),
+            ),
+            handling_s: (0.5, rng.random_range(0.7..1.0)),
+            pause_s: (0.15, rng.random_range(0.4..0.7)),
+        }
+    }
+}
+
+/// Where an object of `kind` can go when it goes to "the shelves".
+pub(crate) fn shelves_for(scene: &Scene, kind: ObjectKind) -> Vec<Location> {
+    [Location::BigShelf, Location::SmallShelf]
+        .into_iter()
+        .filter(|l| scene.surface(*l).accepts().contains(&kind))
+        .collect()
+}
+
+fn pick_shelf(scene: &Scene, kind: ObjectKind, p: &Personality, rng: &mut impl Rng) -> Option<Location> {
+    let shelves = shelves_for(scene, kind);
+    match shelves.as_slice() {
+        [] => None,
+        [one] => Some(*one),
+        _ => Some(if rng.random_bool(p.small_shelf[kind.index()]) {
+            Location::SmallShelf
+        } else {
+            Location::BigShelf
+        }),
+    }
+}
+
+fn gumbel(rng: &mut impl Rng) -> f64 {
+    let u: f64 = rng.random_range(1e-12..1.0);
+    -(-u.ln()).ln()
+}
+
+/// The next object to carry and where to, or `None` when the goal holds. `positions`
+/// gives where each object is now.
+pub(crate) fn next_move(
+    scene: &Scene,
+    goal: &Goal,
+    state: &WorldState,
+    hip: Point,
+    positions: &[Point; 10],
+    p: &Personality,
+    rng: &mut impl Rng,
+) -> Option<(Object, Location)> {
+    if let Some(h) = state.held() {
+        return Some((h, destination_of_held(scene, goal, state, h, p, rng)));
+    }
+    if goal.is_satisfied(state) {
+        return None;
+    }
+    let mut candidates: Vec<(Object, Location)> = Vec::new();
+    for (o, l) in goal.misplaced(state) {
+        candidates.push((o, l));
+    }
+    for kind in ObjectKind::ALL {
+        let surplus = goal.table_surplus(state, kind);
+        for o in kind.objects() {
+            let at = state.location(o);
+            if surplus > 0 && at == Location::Table {
+                if let Some(s) = pick_shelf(scene, kind, p, rng) {
+                    candidates.push((o, s));
+                }
+            } else if surplus < 0 && at.is_shelf() {
+                candidates.push((o, Location::Table));
+            }
+        }
+    }
+    let score = |o: Object, to: Location, rng: &mut dyn FnMut() -> f64| {
+        let at = positions[o.index()];
+        let dest = scene.surface(to).footprint().center();
+        let walk = hip.distance(at) + at.distance(dest);
+        let color = o
+            .color()
+            .map_or(0.0, |c| p.color_rank[c.index()] as f64 * p.color_weight);
+        -p.distance_weight * walk + p.kind_bias[o.kind().index()] - color + p.temperature * rng()
+    };
+    let mut noise = || gumbel(rng);
+    candidates
+        .into_iter()
+        .map(|(o, l)| (score(o, l, &mut noise), o, l))
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, o, l)| (o, l))
+}
+
+fn destination_of_held(
+    scene: &Scene,
+    goal: &Goal,
+    state: &WorldState,
+    held: Object,
+    p: &Personality,
+    rng: &mut impl Rng,
+) -> Location {
+    if let Some(l) = goal.required_location(held) {
+        return l;
+    }
+    let kind = held.kind();
+    let shelf = pick_shelf(scene, kind, p, rng).unwrap_or(Location::Table);
+    match goal.table_count(kind) {
+        Some(c) if state.count(kind, Location::Table) < c => Location::Table,
+        Some(_) => shelf,
+        None => shelf,
+    }
+}
+
+/// Moves still needed to reach the goal from a state with nothing held.
+pub(crate) fn moves_needed(goal: &Goal, state: &WorldState) -> usize {
+    let misplaced = goal.misplaced(state).len();
+    let counts: usize = ObjectKind::ALL
+        .iter()
+        .map(|k| goal.table_surplus(state, *k).unsigned_abs() as usize)
+        .sum();
+    misplaced + counts
+}
+
+/// A surface for `object`, drawn with `p_table` for the table and evenly among the shelves
+/// that accept it.
+fn random_surface(scene: &Scene, object: Object, p_table: f64, rng: &mut impl Rng) -> Location {
+    let shelves = shelves_for(scene, object.kind());
+    if shelves.is_empty() || rng.random_bool(p_table) {
+        Location::Table
+    } else {
+        shelves[rng.random_range(0..shelves.len())]
+    }
+}
+
+/// A random initial state for `task` that does not already fulfil it, with nothing held and
+/// every object on a surface that accepts it; the zone is drawn uniformly. Setting tasks
+/// start mostly from the shelves, clearing from a laden table.
+pub fn random_initial(scene: &Scene, task: Task, rng: &mut impl Rng) -> WorldState {
+    let goal = task.goal();
+    let p_table = match task.number() {
+        1..=4 => 0.12,
+        5 => 0.6,
+        _ => 0.35,
+    };
+    loop {
+        let mut locations = [Location::Table; 10];
+        for o in Object::ALL {
+            locations[o.index()] = random_surface(scene, o, p_table, rng);
+        }
+        let zone = Zone::ALL[rng.random_range(0..4)];
+        let Ok(s) = WorldState::new(locations, zone) else {
+            continue;
+        };
+        if !goal.is_satisfied(&s) {
+            return s;
+        }
+    }
+}
+
+/// A random initial state from which `task` needs exactly `moves` carries (at least one),
+/// made by undoing carries from a random state that fulfils the goal. Used for short
+/// recordings.
+pub fn initial_near_goal(scene: &Scene, task: Task, moves: usize, rng: &mut impl Rng) -> WorldState {
+    let goal = task.goal();
+    let moves = moves.max(1);
+    loop {
+        // a random state fulfilling the goal
+        let mut s = random_initial(scene, task, rng);
+        for _ in 0..200 {
+            if goal.is_satisfied(&s) {
+                break;
+            }
+            let o = Object::ALL[rng.random_range(0..10)];
+            let to = match goal.required_location(o) {
+                Some(l) => l,
+                None => match goal.table_surplus(&s, o.kind()) {
+                    x if x > 0 && s.location(o) == Location::Table => random_surface(scene, o, 0.0, rng),
+                    x if x < 0 && s.location(o).is_shelf() => Location::Table,
+                    _ => continue,
+                },
+            };
+            if scene.surface(to).accepts().contains(&o.kind())
+                && let Ok(next) = s.with_location(o, to)
+            {
+                s = next;
+            }
+        }
+        if !goal.is_satisfied(&s) {
+            continue;
+        }
+        // undo carries one at a time, each adding one needed move
+        for _ in 0..500 {
+            if moves_needed(&goal, &s) >= moves {
+                break;
+            }
+            let o = Object::ALL[rng.random_range(0..10)];
+            let to = random_surface(scene, o, 0.5, rng);
+            if to == s.location(o) {
+                continue;
+            }
+            let Ok(next) = s.with_location(o, to) else { continue };
+            if moves_needed(&goal, &next) == moves_needed(&goal, &s) + 1 {
+                s = next;
+            }
+        }
+        if moves_needed(&goal, &s) == moves {
+            return s.with_zone(Zone::ALL[rng.random_range(0..4)]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn initial_states_respect_the_shelves_and_the_goal() {
+        let scene = Scene::lab();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        for task in Task::ALL {
+            for _ in 0..20 {
+                let s = random_initial(&scene, task, &mut rng);
+                assert!(!task.goal().is_satisfied(&s));
+                assert!(s.held().is_none());
+                for o in Object::ALL {
+                    assert!(scene.surface(s.location(o)).accepts().contains(&o.kind()), "{s}");
+                }
+            }
+            for k in 1..=3 {
+                let s = initial_near_goal(&scene, task, k, &mut rng);
+                assert_eq!(moves_needed(&task.goal(), &s), k, "task {task}: {s}");
+            }
+        }
+    }
+}

@@ -1,0 +1,175 @@
+//! Where things go: free slots for objects on the surfaces, and where the person stands to
+//! reach a slot.
+
+use hirl_scene::{Location, Object, Point, Point3, Scene};
+use rand::{Rng, RngExt};
+
+/// A place an object rests at: the centre of its base.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Slot {
+    pub(crate) location: Location,
+    pub(crate) at: Point3,
+}
+
+/// The body's geometry, per demonstrator.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Body {
+    /// Clearance kept from furniture and walls while walking, metres.
+    pub(crate) clearance: f64,
+    /// Distance from a surface's edge where the person stands to reach, metres.
+    pub(crate) stand_off: f64,
+    /// Longest horizontal reach from the hip to an object, metres.
+    pub(crate) reach: f64,
+}
+
+/// Whether a floor point is free for walking with `clearance`.
+pub(crate) fn is_free(scene: &Scene, p: Point, clearance: f64) -> bool {
+    scene.inside_walls(p, clearance)
+        && scene
+            .furniture()
+            .iter()
+            .all(|f| f.footprint().signed_distance(p) >= clearance)
+}
+
+/// Candidate standing spots next to a surface, all free and well inside its zone.
+fn spots_around(scene: &Scene, location: Location, body: &Body) -> Vec<Point> {
+    let f = scene.surface(location);
+    let ring = f.footprint().inflate(body.stand_off);
+    let (w, d) = ring.half_extents();
+    let zone = location.zone().and_then(|z| scene.zone_circle(z));
+    let mut out = Vec::new();
+    let steps = 96;
+    let perimeter = 4.0 * (w + d);
+    for k in 0..steps {
+        // walk the ring's perimeter evenly
+        let mut s = perimeter * k as f64 / steps as f64;
+        let local = if s < 2.0 * w {
+            Point::new(-w + s, -d)
+        } else {
+            s -= 2.0 * w;
+            if s < 2.0 * d {
+                Point::new(w, -d + s)
+            } else {
+                s -= 2.0 * d;
+                if s < 2.0 * w {
+                    Point::new(w - s, d)
+                } else {
+                    s -= 2.0 * w;
+                    Point::new(-w, d - s)
+                }
+            }
+        };
+        let p = ring.from_local(local);
+        let in_zone = zone.is_none_or(|c| c.center.distance(p) <= c.radius - 0.12);
+        if in_zone && is_free(scene, p, body.clearance + 0.01) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// The spot from which the person reaches `slot`: the nearest candidate, if one is within
+/// reach.
+pub(crate) fn spot_for(scene: &Scene, slot: &Slot, body: &Body) -> Option<Point> {
+    spots_around(scene, slot.location, body)
+        .into_iter()
+        .map(|p| (p.distance(slot.at.plane()), p))
+        .filter(|(d, _)| *d <= body.reach)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, p)| p)
+}
+
+/// A free slot for `object` on the surface of `location`, reachable from some spot and
+/// clear of the objects already placed (`taken`): drawn uniformly among the free places on
+/// a 2 cm lattice over every level, or, given a preferred place `near`, among those cheap to
+/// reach from there (walking plus reaching, with a random tolerance). `None` if the surface
+/// is full.
+pub(crate) fn free_slot(
+    scene: &Scene,
+    location: Location,
+    object: Object,
+    taken: &[(Object, Slot)],
+    body: &Body,
+    near: Option<Point>,
+    rng: &mut impl Rng,
+) -> Option<Slot> {
+    let f = scene.surface(location);
+    let r = scene.object(object).radius();
+    let (w, d) = f.footprint().half_extents();
+    let (iw, id) = (w - r - 0.02, d - r - 0.02);
+    if iw < 0.0 || id < 0.0 {
+        return None;
+    }
+    let spots = spots_around(scene, location, body);
+    let step = 0.02;
+    let nx = (2.0 * iw / step).floor() as usize + 1;
+    let ny = (2.0 * id / step).floor() as usize + 1;
+    let mut valid: Vec<(f64, Slot)> = Vec::new();
+    for &level in f.levels() {
+        for i in 0..nx {
+            for j in 0..ny {
+                let local = Point::new(-iw + i as f64 * step, -id + j as f64 * step);
+                let p = f.footprint().from_local(local);
+                let clear = taken.iter().all(|(o, s)| {
+                    s.location != location
+                        || (s.at.z - level).abs() > 0.05
+                        || s.at.plane().distance(p) >= r + scene.object(*o).radius() + 0.02
+                });
+                if !clear {
+                    continue;
+                }
+                let Some(spot) = spots
+                    .iter()
+                    .filter(|q| q.distance(p) <= body.reach)
+                    .min_by(|a, b| a.distance(p).total_cmp(&b.distance(p)))
+                else {
+                    continue;
+                };
+                let cost = near.map_or(0.0, |n| spot.distance(n) + 0.5 * p.distance(*spot));
+                valid.push((
+                    cost,
+                    Slot {
+                        location,
+                        at: Point3::new(p.x, p.y, level),
+                    },
+                ));
+            }
+        }
+    }
+    if valid.is_empty() {
+        return None;
+    }
+    if near.is_none() {
+        return Some(valid[rng.random_range(0..valid.len())].1);
+    }
+    let best = valid.iter().map(|v| v.0).fold(f64::INFINITY, f64::min);
+    let tolerance = rng.random_range(0.05..0.4);
+    let good: Vec<Slot> = valid.iter().filter(|v| v.0 <= best + tolerance).map(|v| v.1).collect();
+    Some(good[rng.random_range(0..good.len())])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn every_surface_has_reachable_spots_inside_its_zone() {
+        let scene = Scene::lab();
+        let body = Body {
+            clearance: 0.3,
+            stand_off: 0.4,
+            reach: 0.75,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for l in Location::SURFACES {
+            let spots = spots_around(&scene, l, &body);
+            assert!(spots.len() >= 4, "{l}: {}", spots.len());
+            for s in &spots {
+                assert_eq!(scene.zone_at(*s), l.zone().unwrap());
+            }
+            let slot = free_slot(&scene, l, Object::Jug, &[], &body, None, &mut rng).unwrap();
+            assert!(scene.surface(l).footprint().contains(slot.at.plane()));
+        }
+    }
+}

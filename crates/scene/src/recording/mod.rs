@@ -1,0 +1,692 @@
+//! Motion-capture recordings: reading OptiTrack Motive CSV exports and C3D files into raw
+//! tracks ([`RawRecording`]), then into the scene's frame with the person and the ten
+//! objects identified, spikes removed and gaps filled ([`Recording`]).
+//!
+//! Units and axes are mapped explicitly: Motive CSV is Y-up and right-handed, so its floor
+//! plane `(X, −Z)` becomes the scene's `(x, y)` and `Y` the height; C3D is Z-up unless its
+//! `POINT:Y_SCREEN` says `+Y`. Lengths are converted to metres from the file's declared unit.
+//! The scene's [`Capture`](crate::Capture) says where the capture frame's origin lies.
+
+mod c3d;
+mod motive;
+
+pub use c3d::parse_c3d;
+pub use motive::parse_motive_csv;
+
+use crate::error::SceneError;
+use crate::geometry::Point3;
+use crate::scene::{Scene, UpAxis};
+use crate::vocab::Object;
+use std::fmt;
+
+/// What a track is in its file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BodyKind {
+    /// A Motive rigid body.
+    RigidBody,
+    /// A bone of a Motive skeleton.
+    Bone,
+    /// A labelled C3D point.
+    Point,
+}
+
+impl fmt::Display for BodyKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            BodyKind::RigidBody => "rigid body",
+            BodyKind::Bone => "bone",
+            BodyKind::Point => "point",
+        })
+    }
+}
+
+/// Which file format a recording came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SourceFormat {
+    /// A Motive CSV export.
+    MotiveCsv {
+        /// The `Format Version` of the header.
+        version: String,
+        /// The `Rotation Type` of the header.
+        rotation: String,
+    },
+    /// A C3D file.
+    C3d {
+        /// Float (rather than integer) point data.
+        float: bool,
+        /// The processor type of the parameter section.
+        processor: &'static str,
+    },
+}
+
+/// One tracked body of a file, in the capture frame, in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawTrack {
+    /// Its name in the file.
+    pub name: String,
+    /// What it is.
+    pub kind: BodyKind,
+    /// One-based column (CSV) or point number (C3D) where it starts.
+    pub column: usize,
+    /// Position per frame, `None` where it was not seen.
+    pub positions: Vec<Option<[f64; 3]>>,
+}
+
+/// A recording as read from its file: the frame rate and times, and every rigid body, bone
+/// or labelled point as a track in the file's own frame (metres).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawRecording {
+    /// The source format.
+    pub format: SourceFormat,
+    /// The take's name, if the file has one.
+    pub take: Option<String>,
+    /// Frames per second.
+    pub rate_hz: f64,
+    /// The file's vertical axis.
+    pub up: UpAxis,
+    /// Time of every frame, seconds, strictly increasing.
+    pub times: Vec<f64>,
+    /// The tracks, in file order.
+    pub tracks: Vec<RawTrack>,
+    /// What the reader repaired or assumed.
+    pub warnings: Vec<Warning>,
+}
+
+impl RawRecording {
+    /// Reads a recording from its bytes: C3D when the second byte is the C3D key `0x50`,
+    /// a Motive CSV export otherwise.
+    ///
+    /// # Errors
+    /// [`SceneError::UnknownFormat`] for text that is not UTF-8, and the errors of
+    /// [`parse_c3d`] and [`parse_motive_csv`].
+    pub fn parse(data: &[u8]) -> Result<RawRecording, SceneError> {
+        if data.len() >= 2 && data[1] == 0x50 && data[0] != 0 && data[0] < 0x20 {
+            return parse_c3d(data);
+        }
+        let text = std::str::from_utf8(data).map_err(|e| SceneError::UnknownFormat {
+            reason: format!("neither C3D nor UTF-8 text (invalid byte at {})", e.valid_up_to()),
+        })?;
+        parse_motive_csv(text.strip_prefix('\u{feff}').unwrap_or(text))
+    }
+}
+
+/// Something the reader repaired, assumed or could not resolve, with where it happened.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Warning {
+    /// The file does not say its length unit.
+    NoUnits {
+        /// The unit assumed.
+        assumed: &'static str,
+    },
+    /// More frames than the header announces.
+    ExtraFrames {
+        /// Announced.
+        declared: usize,
+        /// Read.
+        found: usize,
+    },
+    /// Isolated samples far off the track, dropped and filled like a gap.
+    Spike {
+        /// The body.
+        body: String,
+        /// First frame of the spike.
+        frame: usize,
+        /// Its length in frames.
+        frames: usize,
+        /// How far off it was, metres.
+        distance: f64,
+    },
+    /// A gap longer than the interpolation limit: held at the last seen position.
+    LongGap {
+        /// The body.
+        body: String,
+        /// First missing frame.
+        start: usize,
+        /// Last missing frame.
+        end: usize,
+        /// The limit, frames.
+        limit: usize,
+    },
+    /// A tracked piece of furniture away from where the scene puts it.
+    FurnitureMoved {
+        /// Its body.
+        body: String,
+        /// Horizontal distance, metres.
+        distance: f64,
+    },
+    /// A grasp or release outside the zone of its surface.
+    OutsideZone {
+        /// Frame.
+        frame: usize,
+        /// The object.
+        object: Object,
+        /// `"grasp"` or `"release"`.
+        action: &'static str,
+        /// The zone the person was in.
+        zone: crate::vocab::Zone,
+        /// The surface.
+        surface: crate::vocab::Location,
+    },
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::NoUnits { assumed } => write!(f, "the file does not say its length unit; assumed {assumed}"),
+            Warning::ExtraFrames { declared, found } => {
+                write!(f, "the header announces {declared} frames, the file holds {found}")
+            }
+            Warning::Spike {
+                body,
+                frame,
+                frames,
+                distance,
+            } => write!(
+                f,
+                "frame {frame}, body {body}: {frames} frame(s) {distance:.3} m off the track dropped and interpolated"
+            ),
+            Warning::LongGap {
+                body,
+                start,
+                end,
+                limit,
+            } => write!(
+                f,
+                "frames {start}-{end}, body {body}: gap of {} frames exceeds the interpolation limit of {limit}; held at the last seen position",
+                end - start + 1
+            ),
+            Warning::FurnitureMoved { body, distance } => {
+                write!(f, "body {body}: {distance:.3} m from where the scene puts it")
+            }
+            Warning::OutsideZone {
+                frame,
+                object,
+                action,
+                zone,
+                surface,
+            } => write!(
+                f,
+                "frame {frame}, body {object}: {action} on the {surface} while the person is in zone {zone}"
+            ),
+        }
+    }
+}
+
+/// How raw tracks are cleaned.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadParams {
+    /// Longest gap filled by linear interpolation, seconds; longer gaps are flagged.
+    pub max_gap_s: f64,
+    /// Fastest credible motion of any body, metres per second.
+    pub max_speed: f64,
+    /// Jump allowed on top of `max_speed` between two samples (marker noise), metres.
+    pub jump_slack: f64,
+    /// Longest run of off-track samples treated as a spike, seconds; a jump that lasts
+    /// longer is a teleport.
+    pub spike_s: f64,
+    /// Largest distance of tracked furniture from the scene's placement before a warning.
+    pub furniture_tolerance: f64,
+}
+
+impl Default for ReadParams {
+    fn default() -> Self {
+        ReadParams {
+            max_gap_s: 0.5,
+            max_speed: 5.0,
+            jump_slack: 0.02,
+            spike_s: 0.1,
+            furniture_tolerance: 0.1,
+        }
+    }
+}
+
+impl ReadParams {
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// [`SceneError::Parameter`] naming the first bad one.
+    pub fn check(&self) -> Result<(), SceneError> {
+        for (name, value) in [
+            ("max_gap_s", self.max_gap_s),
+            ("max_speed", self.max_speed),
+            ("jump_slack", self.jump_slack),
+            ("spike_s", self.spike_s),
+            ("furniture_tolerance", self.furniture_tolerance),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(SceneError::Parameter {
+                    name,
+                    value,
+                    reason: "must be finite and not negative",
+                });
+            }
+        }
+        if self.max_speed <= 0.0 {
+            return Err(SceneError::Parameter {
+                name: "max_speed",
+                value: self.max_speed,
+                reason: "must be positive",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A cleaned track in the scene's frame: a position for every frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Track {
+    name: String,
+    positions: Vec<Point3>,
+    seen: Vec<bool>,
+}
+
+impl Track {
+    /// Its body's name in the file.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Position per frame (interpolated or held where it was not seen).
+    pub fn positions(&self) -> &[Point3] {
+        &self.positions
+    }
+    /// Whether each frame's position was measured (not filled).
+    pub fn seen(&self) -> &[bool] {
+        &self.seen
+    }
+}
+
+/// A recording in the scene's frame: the person and the ten objects, one position per
+/// frame, with spikes removed and gaps filled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    rate_hz: f64,
+    times: Vec<f64>,
+    person: Track,
+    objects: Vec<Track>,
+    warnings: Vec<Warning>,
+    format: SourceFormat,
+}
+
+impl Recording {
+    /// Reads a recording (Motive CSV or C3D) of `scene`.
+    ///
+    /// # Errors
+    /// Those of [`RawRecording::parse`] and [`Recording::from_raw`].
+    pub fn parse(scene: &Scene, data: &[u8], params: &ReadParams) -> Result<Recording, SceneError> {
+        Recording::from_raw(scene, RawRecording::parse(data)?, params)
+    }
+
+    /// Identifies the bodies of a raw recording, maps them to the scene's frame, drops
+    /// spikes and fills gaps.
+    ///
+    /// The person is the first of the scene's person rigid bodies present, else the bone
+    /// named `SKELETON_BONE`, `SKELETON:BONE` or `BONE` after the scene's bone. Every
+    /// object's body must be present. Rigid bodies the scene does not know are an error
+    /// (bones and markers other than the person's are ignored, C3D points too). A sample
+    /// that jumps farther from the last accepted one than `max_speed` allows is dropped if
+    /// the track returns within `spike_s` (a spike, with a warning), else it is a teleport.
+    /// Gaps up to `max_gap_s` are filled by linear interpolation, longer ones by holding the
+    /// last seen position, with a warning.
+    ///
+    /// # Errors
+    /// [`SceneError::Parameter`], [`SceneError::NoFrames`], [`SceneError::UnknownBody`],
+    /// [`SceneError::MissingBody`], [`SceneError::NoData`], [`SceneError::Teleport`].
+    pub fn from_raw(scene: &Scene, raw: RawRecording, params: &ReadParams) -> Result<Recording, SceneError> {
+        params.check()?;
+        if raw.times.is_empty() {
+            return Err(SceneError::NoFrames);
+        }
+        let known = scene.known_bodies();
+        for t in &raw.tracks {
+            if t.kind == BodyKind::RigidBody && !known.contains(&t.name.as_str()) {
+                return Err(SceneError::UnknownBody {
+                    name: t.name.clone(),
+                    known: known.join(", "),
+                });
+            }
+        }
+        let body = |name: &str| {
+            raw.tracks
+                .iter()
+                .find(|t| t.name == name && matches!(t.kind, BodyKind::RigidBody | BodyKind::Point))
+        };
+        let person_raw = scene
+            .person()
+            .bodies
+            .iter()
+            .find_map(|n| body(n))
+            .or_else(|| {
+                let bone = scene.person().bone.as_deref()?;
+                raw.tracks.iter().find(|t| {
+                    t.kind == BodyKind::Bone
+                        && (t.name == bone
+                            || t.name
+                                .strip_suffix(bone)
+                                .is_some_and(|p| p.ends_with('_') || p.ends_with(':')))
+                })
+            })
+            .ok_or_else(|| SceneError::MissingBody {
+                name: scene.person().bodies.join(" or "),
+                what: match &scene.person().bone {
+                    Some(b) => format!("the person, nor a skeleton bone {b}"),
+                    None => "the person".to_owned(),
+                },
+            })?;
+        let mut warnings = raw.warnings.clone();
+        let convert = |t: &RawTrack| -> Vec<Option<Point3>> {
+            t.positions
+                .iter()
+                .map(|p| p.map(|v| scene.capture().to_scene(v, raw.up)))
+                .collect()
+        };
+        let clean = |t: &RawTrack, warnings: &mut Vec<Warning>| -> Result<Track, SceneError> {
+            let mut positions = convert(t);
+            drop_spikes(&t.name, &mut positions, &raw.times, params, warnings)?;
+            fill_gaps(&t.name, positions, raw.rate_hz, params, warnings)
+        };
+        let person = clean(person_raw, &mut warnings)?;
+        let mut objects = Vec::with_capacity(10);
+        for o in scene.objects() {
+            let t = body(o.body()).ok_or_else(|| SceneError::MissingBody {
+                name: o.body().to_owned(),
+                what: format!("the {}", o.object()),
+            })?;
+            objects.push(clean(t, &mut warnings)?);
+        }
+        for f in scene.furniture() {
+            let Some(name) = f.body() else { continue };
+            let Some(t) = body(name) else { continue };
+            let mut seen: Vec<Point3> = convert(t).into_iter().flatten().collect();
+            if seen.is_empty() {
+                continue;
+            }
+            let mid = seen.len() / 2;
+            seen.select_nth_unstable_by(mid, |a, b| a.x.total_cmp(&b.x));
+            let mx = seen[mid].x;
+            seen.select_nth_unstable_by(mid, |a, b| a.y.total_cmp(&b.y));
+            let my = seen[mid].y;
+            let distance = f.footprint().center().distance(crate::geometry::Point::new(mx, my));
+            if distance > params.furniture_tolerance {
+                warnings.push(Warning::FurnitureMoved {
+                    body: name.to_owned(),
+                    distance,
+                });
+            }
+        }
+        Ok(Recording {
+            rate_hz: raw.rate_hz,
+            times: raw.times,
+            person,
+            objects,
+            warnings,
+            format: raw.format,
+        })
+    }
+
+    /// Frames per second.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+    /// Number of frames.
+    pub fn n_frames(&self) -> usize {
+        self.times.len()
+    }
+    /// Time of every frame, seconds.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+    /// The person's track (hip or head, in the scene's frame).
+    pub fn person(&self) -> &Track {
+        &self.person
+    }
+    /// The track of an object.
+    pub fn object(&self, object: Object) -> &Track {
+        &self.objects[object.index()]
+    }
+    /// What the reader repaired or assumed.
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+    /// The source format.
+    pub fn format(&self) -> &SourceFormat {
+        &self.format
+    }
+}
+
+/// Drops samples that jump farther than `max_speed` allows from the last accepted sample
+/// and come back within `spike_s`; a jump that stays is a teleport.
+fn drop_spikes(
+    name: &str,
+    positions: &mut [Option<Point3>],
+    times: &[f64],
+    params: &ReadParams,
+    warnings: &mut Vec<Warning>,
+) -> Result<(), SceneError> {
+    let allowed = |a: usize, b: usize| params.max_speed * (times[b] - times[a]) + params.jump_slack;
+    let Some(mut last) = positions.iter().position(Option::is_some) else {
+        return Err(SceneError::NoData { body: name.to_owned() });
+    };
+    let first = last;
+    let n = positions.len();
+    let mut j = last + 1;
+    while j < n {
+        let Some(p) = positions[j] else {
+            j += 1;
+            continue;
+        };
+        let Some(q) = positions[last] else {
+            unreachable!("the last accepted sample is seen")
+        };
+        if p.distance(q) <= allowed(last, j) {
+            last = j;
+            j += 1;
+            continue;
+        }
+        // look for the return within spike_s
+        let back = (j + 1..n)
+            .take_while(|k| times[*k] - times[j] <= params.spike_s + 1e-12)
+            .find(|k| {
+                // back where it was, and nearer there than to where it jumped
+                positions[*k].is_some_and(|r| r.distance(q) <= allowed(last, *k) && r.distance(q) < r.distance(p))
+            });
+        match back {
+            Some(k) => {
+                let distance = p.distance(q);
+                for s in positions.iter_mut().take(k).skip(j) {
+                    *s = None;
+                }
+                warnings.push(Warning::Spike {
+                    body: name.to_owned(),
+                    frame: j,
+                    frames: k - j,
+                    distance,
+                });
+                last = k;
+                j = k + 1;
+            }
+            None if let Some(b) = (0..last)
+                .rev()
+                .take_while(|b| times[j] - times[*b] <= 2.0 * params.spike_s + 1e-12)
+                .find(|b| {
+                    positions[*b].is_some_and(|r| p.distance(r) <= allowed(*b, j) && p.distance(r) < p.distance(q))
+                }) =>
+            {
+                // the samples accepted since `b` were the spike: the track is back
+                let distance = p.distance(q);
+                for s in positions.iter_mut().take(j).skip(b + 1) {
+                    *s = None;
+                }
+                warnings.push(Warning::Spike {
+                    body: name.to_owned(),
+                    frame: b + 1,
+                    frames: j - b - 1,
+                    distance,
+                });
+                last = j;
+                j += 1;
+            }
+            None if times[j] - times[first] <= params.spike_s + 1e-12 => {
+                // the track began with a spike: drop what came before
+                for s in positions.iter_mut().take(j).skip(first) {
+                    *s = None;
+                }
+                warnings.push(Warning::Spike {
+                    body: name.to_owned(),
+                    frame: first,
+                    frames: j - first,
+                    distance: p.distance(q),
+                });
+                last = j;
+                j += 1;
+            }
+            None => {
+                return Err(SceneError::Teleport {
+                    frame: j,
+                    body: name.to_owned(),
+                    distance: p.distance(q),
+                    seconds: times[j] - times[last],
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Linear interpolation across gaps up to the limit; longer gaps and the ends are held at
+/// the nearest seen position (with a warning beyond the limit).
+fn fill_gaps(
+    name: &str,
+    positions: Vec<Option<Point3>>,
+    rate_hz: f64,
+    params: &ReadParams,
+    warnings: &mut Vec<Warning>,
+) -> Result<Track, SceneError> {
+    let n = positions.len();
+    let limit = (params.max_gap_s * rate_hz).floor() as usize;
+    let seen: Vec<bool> = positions.iter().map(Option::is_some).collect();
+    let Some(first) = seen.iter().position(|s| *s) else {
+        return Err(SceneError::NoData { body: name.to_owned() });
+    };
+    let mut out = Vec::with_capacity(n);
+    let mut i = 0;
+    let mut prev: Option<(usize, Point3)> = None;
+    while i < n {
+        if let Some(p) = positions[i] {
+            out.push(p);
+            prev = Some((i, p));
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && positions[i].is_none() {
+            i += 1;
+        }
+        let end = i - 1;
+        let len = end - start + 1;
+        if len > limit {
+            warnings.push(Warning::LongGap {
+                body: name.to_owned(),
+                start,
+                end,
+                limit,
+            });
+        }
+        match (prev, positions.get(i).copied().flatten()) {
+            (Some((a, pa)), Some(pb)) if len <= limit => {
+                let span = (i - a) as f64;
+                for k in start..=end {
+                    out.push(pa.lerp(pb, (k - a) as f64 / span));
+                }
+            }
+            (Some((_, pa)), _) => out.extend(std::iter::repeat_n(pa, len)),
+            (None, _) => {
+                let Some(p) = positions[first] else {
+                    unreachable!("first is seen")
+                };
+                out.extend(std::iter::repeat_n(p, len));
+            }
+        }
+    }
+    Ok(Track {
+        name: name.to_owned(),
+        positions: out,
+        seen,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn times(n: usize) -> Vec<f64> {
+        (0..n).map(|f| f as f64 / 120.0).collect()
+    }
+
+    #[test]
+    fn spikes_are_dropped_and_teleports_refused() {
+        let p = |x: f64| Some(Point3::new(x, 1.0, 0.8));
+        let params = ReadParams::default();
+        let mut w = Vec::new();
+        let mut track: Vec<Option<Point3>> = (0..40).map(|f| p(1.0 + 0.001 * f as f64)).collect();
+        track[10] = p(1.5);
+        track[11] = p(1.5);
+        drop_spikes("b", &mut track, &times(40), &params, &mut w).unwrap();
+        assert_eq!(track[10], None);
+        assert_eq!(track[11], None);
+        assert!(track[12].is_some());
+        assert!(
+            matches!(
+                &w[0],
+                Warning::Spike {
+                    frame: 10,
+                    frames: 2,
+                    ..
+                }
+            ),
+            "{w:?}"
+        );
+        let mut jump: Vec<Option<Point3>> = (0..40).map(|f| p(if f < 20 { 1.0 } else { 2.0 })).collect();
+        let e = drop_spikes("cup", &mut jump, &times(40), &params, &mut w).unwrap_err();
+        assert!(e.to_string().contains("frame 20, body cup: teleports"), "{e}");
+        let mut start_spike: Vec<Option<Point3>> = (0..40).map(|_| p(1.0)).collect();
+        start_spike[0] = p(3.0);
+        drop_spikes("b", &mut start_spike, &times(40), &params, &mut w).unwrap();
+        assert_eq!(start_spike[0], None);
+    }
+
+    #[test]
+    fn gaps_are_interpolated_up_to_the_limit_and_flagged_beyond() {
+        let params = ReadParams::default(); // 0.5 s = 60 frames at 120 Hz
+        let mut w = Vec::new();
+        let mut v: Vec<Option<Point3>> = (0..200).map(|f| Some(Point3::new(f as f64, 0.0, 0.0))).collect();
+        for s in v.iter_mut().take(30).skip(10) {
+            *s = None;
+        }
+        for s in v.iter_mut().take(170).skip(100) {
+            *s = None;
+        }
+        v[0] = None;
+        let t = fill_gaps("b", v, 120.0, &params, &mut w).unwrap();
+        assert_eq!(t.positions()[20].x, 20.0, "interpolated");
+        assert_eq!(t.positions()[0].x, 1.0, "the start holds the first seen");
+        assert_eq!(t.positions()[150].x, 99.0, "a long gap holds the last seen");
+        assert!(!t.seen()[150] && t.seen()[99]);
+        assert_eq!(w.len(), 1);
+        assert!(
+            w[0].to_string().contains("frames 100-169, body b: gap of 70 frames"),
+            "{}",
+            w[0]
+        );
+    }
+
+    #[test]
+    fn parameters_are_checked() {
+        let mut p = ReadParams::default();
+        assert!(p.check().is_ok());
+        p.max_speed = 0.0;
+        assert!(p.check().unwrap_err().to_string().contains("max_speed"));
+        p.max_speed = 1.0;
+        p.max_gap_s = f64::NAN;
+        assert!(p.check().unwrap_err().to_string().contains("max_gap_s"));
+    }
+}

@@ -6,10 +6,12 @@
 //! - `cargo xtask compare-peers WHAT` runs the same problems through hirl and the Python
 //!   references of `../shared/peers` in one run and prints the ratios;
 //! - `cargo xtask check-architecture` checks `docs/ARCHITECTURE.md` and the layering
-//!   against the crates.
+//!   against the crates;
+//! - `cargo xtask demos --seed S --out DIR` writes a synthetic dataset of the 16 tasks.
 
 mod arch;
 mod compare;
+mod demos;
 mod experiments;
 mod peers;
 #[allow(dead_code)] // drawn by the experiments as they are added
@@ -35,6 +37,8 @@ enum Command {
     ComparePeers(compare::Args),
     /// Check docs/ARCHITECTURE.md and the crate layering.
     CheckArchitecture,
+    /// Write a synthetic dataset of the 16 tasks (Motive CSV and a manifest).
+    Demos(demos::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -43,6 +47,7 @@ fn main() -> std::process::ExitCode {
         Command::Experiment(args) => experiments::run(&args),
         Command::ComparePeers(args) => compare::run(&args),
         Command::CheckArchitecture => arch::check(&util::workspace_root()).map(|report| println!("{report}")),
+        Command::Demos(args) => demos::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

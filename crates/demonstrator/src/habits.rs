@@ -223,12 +223,27 @@ pub fn random_initial(scene: &Scene, task: Task, rng: &mut impl Rng) -> WorldSta
     }
 }
 
-/// A random initial state from which `task` needs exactly `moves` carries (at least one),
-/// made by undoing carries from a random state that fulfils the goal. Used for short
-/// recordings.
+/// The most carries `task` can need: one per constrained object for a placement goal; for a
+/// count goal, per kind the larger of the required number on the table and the rest.
+pub fn max_moves(task: Task) -> usize {
+    let goal = task.goal();
+    let placed = Object::ALL
+        .iter()
+        .filter(|o| goal.required_location(**o).is_some())
+        .count();
+    let counted: usize = ObjectKind::ALL
+        .iter()
+        .filter_map(|k| goal.table_count(*k).map(|c| usize::from(c.max(k.count() - c))))
+        .sum();
+    placed + counted
+}
+
+/// A random initial state from which `task` needs exactly `moves` carries (clamped to
+/// `1..=max_moves(task)`), made by undoing carries from a random state that fulfils the
+/// goal. Used for short recordings.
 pub fn initial_near_goal(scene: &Scene, task: Task, moves: usize, rng: &mut impl Rng) -> WorldState {
     let goal = task.goal();
-    let moves = moves.max(1);
+    let moves = moves.clamp(1, max_moves(task));
     loop {
         // a random state fulfilling the goal
         let mut s = random_initial(scene, task, rng);
@@ -289,13 +304,18 @@ mod tests {
                 let s = random_initial(&scene, task, &mut rng);
                 assert!(!task.goal().is_satisfied(&s));
                 assert!(s.held().is_none());
+                assert!(moves_needed(&task.goal(), &s) <= max_moves(task));
                 for o in Object::ALL {
                     assert!(scene.surface(s.location(o)).accepts().contains(&o.kind()), "{s}");
                 }
             }
             for k in 1..=3 {
                 let s = initial_near_goal(&scene, task, k, &mut rng);
-                assert_eq!(moves_needed(&task.goal(), &s), k, "task {task}: {s}");
+                assert_eq!(
+                    moves_needed(&task.goal(), &s),
+                    k.min(max_moves(task)),
+                    "task {task}: {s}"
+                );
             }
         }
     }

@@ -80,10 +80,10 @@ pub(crate) fn spot_for(scene: &Scene, slot: &Slot, body: &Body) -> Option<Point>
 }
 
 /// A free slot for `object` on the surface of `location`, reachable from some spot and
-/// clear of the objects already placed (`taken`): drawn uniformly among the free places on
-/// a 2 cm lattice over every level, or, given a preferred place `near`, among those cheap to
-/// reach from there (walking plus reaching, with a random tolerance). `None` if the surface
-/// is full.
+/// clear of the objects already placed (`taken`): drawn among the free places on a 2 cm
+/// lattice over every level that are near an edge of the surface and, given a preferred
+/// place `near`, cheap to reach from there (walking plus reaching), with a random
+/// tolerance. `None` if the surface is full.
 pub(crate) fn free_slot(
     scene: &Scene,
     location: Location,
@@ -125,7 +125,9 @@ pub(crate) fn free_slot(
                 else {
                     continue;
                 };
-                let cost = near.map_or(0.0, |n| spot.distance(n) + 0.5 * p.distance(*spot));
+                // people put things down near an edge, keeping the middle free
+                let edge = (w - local.x.abs()).min(d - local.y.abs());
+                let cost = near.map_or(0.0, |n| spot.distance(n) + 0.5 * p.distance(*spot)) + 0.8 * edge;
                 valid.push((
                     cost,
                     Slot {
@@ -139,11 +141,12 @@ pub(crate) fn free_slot(
     if valid.is_empty() {
         return None;
     }
-    if near.is_none() {
-        return Some(valid[rng.random_range(0..valid.len())].1);
-    }
     let best = valid.iter().map(|v| v.0).fold(f64::INFINITY, f64::min);
-    let tolerance = rng.random_range(0.05..0.4);
+    let tolerance = if near.is_none() {
+        rng.random_range(0.02..0.12)
+    } else {
+        rng.random_range(0.05..0.4)
+    };
     let good: Vec<Slot> = valid.iter().filter(|v| v.0 <= best + tolerance).map(|v| v.1).collect();
     Some(good[rng.random_range(0..good.len())])
 }

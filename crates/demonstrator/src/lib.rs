@@ -50,7 +50,7 @@ mod walk;
 
 pub use act::Motion;
 pub use error::DemoError;
-pub use habits::{initial_near_goal, random_initial};
+pub use habits::{initial_near_goal, max_moves, random_initial};
 pub use record::{LengthUnit, NoiseParams, PersonTrack, RecordingStyle, write_motive_csv};
 
 use hirl_scene::{Event, EventKind, Location, Scene, Span, Task, WorldState};

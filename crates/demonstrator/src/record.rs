@@ -137,6 +137,9 @@ pub struct RecordingStyle {
     pub furniture: bool,
     /// The take's name.
     pub take: String,
+    /// Export every this many captured frames (Motive's export frame rate below the
+    /// capture rate); 1 exports every frame.
+    pub export_every: usize,
 }
 
 impl RecordingStyle {
@@ -156,6 +159,7 @@ impl RecordingStyle {
             markers: false,
             furniture: false,
             take: take.to_owned(),
+            export_every: 1,
         }
     }
 
@@ -177,9 +181,10 @@ impl RecordingStyle {
             format_version,
             units,
             person,
-            markers: rng.random_bool(0.3),
-            furniture: rng.random_bool(0.5),
+            markers: rng.random_bool(0.2),
+            furniture: rng.random_bool(0.3),
             take: take.to_owned(),
+            export_every: 1,
         }
     }
 }
@@ -220,7 +225,15 @@ pub fn write_motive_csv(
     rng: &mut impl Rng,
 ) -> Result<String, DemoError> {
     noise.check()?;
+    if style.export_every == 0 {
+        return Err(DemoError::Parameter {
+            name: "style.export_every",
+            value: 0.0,
+            reason: "must be at least 1",
+        });
+    }
     let n = motion.n_frames();
+    let exported = n.div_ceil(style.export_every);
     let capture = scene.capture();
     let mut bodies: Vec<Body> = Vec::new();
     let mut id = 1;
@@ -345,11 +358,11 @@ pub fn write_motive_csv(
         out,
         "Format Version,{},Take Name,{},Take Notes,,Capture Frame Rate,{:.6},Export Frame Rate,{:.6},\
          Capture Start Time,2024-03-14 10.30.00.000 AM,Capture Start Frame,0,Total Frames in Take,{n},\
-         Total Exported Frames,{n},Rotation Type,Quaternion,Length Units,{},Coordinate Space,Global\n\n",
+         Total Exported Frames,{exported},Rotation Type,Quaternion,Length Units,{},Coordinate Space,Global\n\n",
         style.format_version,
         style.take,
         motion.rate_hz,
-        motion.rate_hz,
+        motion.rate_hz / style.export_every as f64,
         style.units.name()
     );
     // description rows
@@ -413,7 +426,10 @@ pub fn write_motive_csv(
     let rot_sd = noise.rotation_sd_deg.to_radians();
     let up = UpAxis::Y;
     for f in 0..n {
-        let _ = write!(out, "{f},{:.6}", f as f64 / motion.rate_hz);
+        if f % style.export_every != 0 {
+            continue;
+        }
+        let _ = write!(out, "{},{:.6}", f / style.export_every, f as f64 / motion.rate_hz);
         for (bi, b) in bodies.iter().enumerate() {
             let missing = lost[bi][f];
             let j = jump[bi][f];

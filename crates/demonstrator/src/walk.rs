@@ -48,12 +48,20 @@ pub(crate) fn route(
     clearance: f64,
     rng: &mut impl Rng,
 ) -> Result<Vec<Point>, DemoError> {
+    // a point free by the rounded clearance may lie in a corner of the grown rectangle:
+    // segments from it are tested against the rectangle grown only as far as that point
     let blocked = |a: Point, b: Point| {
-        scene
-            .furniture()
-            .iter()
-            .any(|f| f.footprint().inflate(clearance).segment_crosses(a, b))
-            || !scene.inside_walls(a, clearance - 1e-9)
+        scene.furniture().iter().any(|f| {
+            let fp = f.footprint();
+            // the largest growth of the rectangle that leaves `p` outside
+            let outside = |p: Point| {
+                let l = fp.to_local(p);
+                let (w, d) = fp.half_extents();
+                (l.x.abs() - w).max(l.y.abs() - d)
+            };
+            let grow = clearance.min(outside(a) - 1e-3).min(outside(b) - 1e-3).max(0.0);
+            fp.inflate(grow).segment_crosses(a, b)
+        }) || !scene.inside_walls(a, clearance - 1e-9)
             || !scene.inside_walls(b, clearance - 1e-9)
     };
     let mut nodes = vec![from, to];
@@ -316,11 +324,13 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         // from the left of the table to its right, straight through is blocked
         let a = Point::new(1.5, 2.5);
-        let b = Point::new(3.7, 2.5);
-        let r = route(&scene, a, b, 0.3, &mut rng).unwrap();
+        let b = Point::new(3.55, 2.5);
+        let r = route(&scene, a, b, 0.25, &mut rng).unwrap();
         assert!(r.len() > 2);
-        let dense = rounded(&scene, &r, 0.35, 0.22);
-        assert!(dense.iter().all(|p| is_free(&scene, *p, 0.22)));
+        let dense = rounded(&scene, &r, 0.35, 0.2);
+        assert!(dense.iter().all(|p| is_free(&scene, *p, 0.2)));
+        // a goal inside the walls' clearance has no route
+        assert!(route(&scene, a, Point::new(3.8, 2.5), 0.25, &mut rng).is_err());
         let mut phase = 0.0;
         let poses = walk(&dense, &gait(), 1.0 / 120.0, None, 0.0, &mut phase);
         let last = poses.last().unwrap().hip;

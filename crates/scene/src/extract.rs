@@ -463,19 +463,19 @@ pub fn extract(scene: &Scene, recording: &Recording, params: &ExtractParams) -> 
                         .rev()
                         .find(|k| track[*k].distance(rest) <= params.onset_distance)
                         .map_or(since, |k| k + 1);
-                    if let Some(first) = held {
-                        return Err(SceneError::TwoHeld {
-                            frame: Some(g),
-                            first,
-                            second: o,
-                        });
-                    }
                     let d = horizontal(track[g], person[g]);
                     if d > params.reach {
                         return Err(SceneError::MovedWithoutPerson {
                             frame: g,
                             body: scene.object(o).body().to_owned(),
                             distance: d,
+                        });
+                    }
+                    if let Some(first) = held {
+                        return Err(SceneError::TwoHeld {
+                            frame: Some(g),
+                            first,
+                            second: o,
                         });
                     }
                     if location.zone() != Some(zones[g]) {

@@ -27,7 +27,7 @@
 //! let csv = std::fs::read("../../fixtures/recordings/task1_short.csv").unwrap();
 //! let recording = Recording::parse(&scene, &csv, &ReadParams::default())?;
 //! let seq = extract(&scene, &recording, &ExtractParams::default())?;
-//! assert_eq!(seq.rate_hz, 120.0);
+//! assert_eq!(seq.rate_hz, 30.0); // exported at 30 Hz to keep the fixture small
 //! assert!(!seq.events.is_empty());
 //! let last = seq.h1.last().unwrap().value;
 //! assert_eq!(last, hirl_scene::H1State::TASK1_GOAL);

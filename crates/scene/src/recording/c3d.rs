@@ -142,7 +142,17 @@ fn parse_parameters(b: &Bytes<'_>, start: usize) -> Result<Vec<Param>, SceneErro
             let dims: Vec<usize> = (0..ndims)
                 .map(|d| b.u8(link + 4 + d).map(usize::from))
                 .collect::<Result<_, _>>()?;
-            let count: usize = dims.iter().product(); // 1 for a scalar (no dimensions)
+            // 1 for a scalar (no dimensions)
+            let count = dims
+                .iter()
+                .try_fold(1usize, |acc, d| acc.checked_mul(*d))
+                .filter(|c| *c <= b.data.len())
+                .ok_or_else(|| {
+                    err(
+                        link + 3,
+                        format!("parameter {name}: dimensions {dims:?} exceed the file"),
+                    )
+                })?;
             let data_at = link + 4 + ndims;
             let value = match kind {
                 -1 => {

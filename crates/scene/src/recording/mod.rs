@@ -453,8 +453,16 @@ impl Recording {
     }
 }
 
-/// Drops samples that jump farther than `max_speed` allows from the last accepted sample
-/// and come back within `spike_s`; a jump that stays is a teleport.
+/// Removes spikes and refuses teleports.
+///
+/// The seen samples are cut into *pieces*: runs of consecutive frames in which no sample
+/// jumps farther from the one before than `max_speed` allows (plus `jump_slack`); a gap
+/// always starts a new piece. Two pieces are *consistent* when the last sample of one and
+/// the first of the other are no farther apart than `max_speed` allows over the time
+/// between them. A group of consecutive short pieces (at most `spike_s` worth of samples in
+/// all) that is inconsistent with a neighbouring piece, while its two neighbours are
+/// consistent with each other (or it has only one), is a spike: dropped, with a warning, and
+/// left to the gap filling. Inconsistent pieces that remain are a teleport.
 fn drop_spikes(
     name: &str,
     positions: &mut [Option<Point3>],
@@ -462,94 +470,173 @@ fn drop_spikes(
     params: &ReadParams,
     warnings: &mut Vec<Warning>,
 ) -> Result<(), SceneError> {
-    let allowed = |a: usize, b: usize| params.max_speed * (times[b] - times[a]) + params.jump_slack;
-    let Some(mut last) = positions.iter().position(Option::is_some) else {
-        return Err(SceneError::NoData { body: name.to_owned() });
-    };
-    let first = last;
     let n = positions.len();
-    let mut j = last + 1;
-    while j < n {
-        let Some(p) = positions[j] else {
-            j += 1;
-            continue;
+    let seen: Vec<usize> = (0..n).filter(|k| positions[*k].is_some()).collect();
+    if seen.is_empty() {
+        return Err(SceneError::NoData { body: name.to_owned() });
+    }
+    let at = |positions: &[Option<Point3>], k: usize| match positions[k] {
+        Some(p) => p,
+        None => unreachable!("pieces hold seen samples only"),
+    };
+    let allowed = |a: usize, b: usize| params.max_speed * (times[b] - times[a]).abs() + params.jump_slack;
+    let dt = if n > 1 {
+        (times[n - 1] - times[0]) / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let max_run = ((params.spike_s / dt).round() as usize).max(1);
+    // pieces as (first frame, last frame, samples)
+    let mut pieces: Vec<(usize, usize, usize)> = Vec::new();
+    for (i, &k) in seen.iter().enumerate() {
+        let joins = i > 0 && {
+            let prev = seen[i - 1];
+            prev + 1 == k && at(positions, prev).distance(at(positions, k)) <= allowed(prev, k)
         };
-        let Some(q) = positions[last] else {
-            unreachable!("the last accepted sample is seen")
+        match pieces.last_mut() {
+            Some(last) if joins => {
+                last.1 = k;
+                last.2 += 1;
+            }
+            _ => pieces.push((k, k, 1)),
+        }
+    }
+    // two pieces `(first, last)` agree when the medians of their few samples next to each
+    // other are no farther apart than `max_speed` allows: one outlier at an end of a piece
+    // does not decide
+    let agree = |positions: &[Option<Point3>], p: (usize, usize), q: (usize, usize)| {
+        let (ta, a) = anchor(positions, (p.0..=p.1).rev().take(ANCHOR));
+        let (tb, b) = anchor(positions, (q.0..=q.1).take(ANCHOR));
+        a.distance(b) <= allowed(ta, tb)
+    };
+    // drop the smallest spike first, then look again
+    loop {
+        let mut best: Option<(usize, usize, usize)> = None; // (samples, first piece, end piece)
+        for i in 0..pieces.len() {
+            let mut total = 0;
+            for j in i..pieces.len() {
+                total += pieces[j].2;
+                if total > max_run {
+                    break;
+                }
+                if best.is_some_and(|b| b.0 <= total) {
+                    break;
+                }
+                let prev = i.checked_sub(1).map(|p| pieces[p]);
+                let next = pieces.get(j + 1).copied();
+                let head = (pieces[i].0, pieces[i].1);
+                let tail = (pieces[j].0, pieces[j].1);
+                let off_left = prev.is_some_and(|p| !agree(positions, (p.0, p.1), head));
+                let off_right = next.is_some_and(|q| !agree(positions, tail, (q.0, q.1)));
+                let neighbours_agree = match (prev, next) {
+                    (Some(p), Some(q)) => agree(positions, (p.0, p.1), (q.0, q.1)),
+                    (None, None) => false,
+                    _ => true,
+                };
+                if neighbours_agree && (off_left || off_right) {
+                    best = Some((total, i, j + 1));
+                    break;
+                }
+            }
+        }
+        let Some((total, i, j)) = best else { break };
+        let prev = i.checked_sub(1).map(|p| pieces[p]);
+        let next = pieces.get(j).copied();
+        let (first, last) = (pieces[i].0, pieces[j - 1].1);
+        let reference = match (prev, next) {
+            (Some(p), _) => at(positions, p.1),
+            (None, Some(q)) => at(positions, q.0),
+            (None, None) => unreachable!("a lone group is never dropped"),
         };
-        if p.distance(q) <= allowed(last, j) {
-            last = j;
-            j += 1;
+        let distance = (first..=last)
+            .filter_map(|k| positions[k])
+            .map(|p| p.distance(reference))
+            .fold(0.0, f64::max);
+        for s in positions.iter_mut().take(last + 1).skip(first) {
+            *s = None;
+        }
+        warnings.push(Warning::Spike {
+            body: name.to_owned(),
+            frame: first,
+            frames: total,
+            distance,
+        });
+        pieces.drain(i..j);
+    }
+    // a jump between two long pieces may still be a spike at the edge of one of them, when
+    // its jump in or out stayed under the threshold: look for the track's return within
+    // `max_run` samples on either side
+    let mut k = 1;
+    while k < pieces.len() {
+        let (a, b) = (pieces[k - 1], pieces[k]);
+        if agree(positions, (a.0, a.1), (b.0, b.1)) {
+            k += 1;
             continue;
         }
-        // look for the return within spike_s
-        let back = (j + 1..n)
-            .take_while(|k| times[*k] - times[j] <= params.spike_s + 1e-12)
-            .find(|k| {
-                // back where it was, and nearer there than to where it jumped
-                positions[*k].is_some_and(|r| r.distance(q) <= allowed(last, *k) && r.distance(q) < r.distance(p))
+        let head = (1..=max_run.min(b.2 - 1)).find(|d| agree(positions, (a.0, a.1), (b.0 + d, b.1)));
+        let tail = (1..=max_run.min(a.2 - 1)).find(|d| agree(positions, (a.0, a.1 - d), (b.0, b.1)));
+        let (first, last, reference) = match (head, tail) {
+            (Some(d), t) if t.is_none_or(|t| d <= t) => {
+                pieces[k].0 += d;
+                pieces[k].2 -= d;
+                (b.0, b.0 + d - 1, at(positions, a.1))
+            }
+            (_, Some(d)) => {
+                pieces[k - 1].1 -= d;
+                pieces[k - 1].2 -= d;
+                (a.1 + 1 - d, a.1, at(positions, b.0))
+            }
+            _ => {
+                k += 1;
+                continue;
+            }
+        };
+        let distance = (first..=last)
+            .filter_map(|f| positions[f])
+            .map(|p| p.distance(reference))
+            .fold(0.0, f64::max);
+        for s in positions.iter_mut().take(last + 1).skip(first) {
+            *s = None;
+        }
+        warnings.push(Warning::Spike {
+            body: name.to_owned(),
+            frame: first,
+            frames: last + 1 - first,
+            distance,
+        });
+    }
+    for w in pieces.windows(2) {
+        let (a, b) = (w[0].1, w[1].0);
+        if !agree(positions, (w[0].0, w[0].1), (w[1].0, w[1].1)) {
+            return Err(SceneError::Teleport {
+                frame: b,
+                body: name.to_owned(),
+                distance: at(positions, a).distance(at(positions, b)),
+                seconds: times[b] - times[a],
             });
-        match back {
-            Some(k) => {
-                let distance = p.distance(q);
-                for s in positions.iter_mut().take(k).skip(j) {
-                    *s = None;
-                }
-                warnings.push(Warning::Spike {
-                    body: name.to_owned(),
-                    frame: j,
-                    frames: k - j,
-                    distance,
-                });
-                last = k;
-                j = k + 1;
-            }
-            None if let Some(b) = (0..last)
-                .rev()
-                .take_while(|b| times[j] - times[*b] <= 2.0 * params.spike_s + 1e-12)
-                .find(|b| {
-                    positions[*b].is_some_and(|r| p.distance(r) <= allowed(*b, j) && p.distance(r) < p.distance(q))
-                }) =>
-            {
-                // the samples accepted since `b` were the spike: the track is back
-                let distance = p.distance(q);
-                for s in positions.iter_mut().take(j).skip(b + 1) {
-                    *s = None;
-                }
-                warnings.push(Warning::Spike {
-                    body: name.to_owned(),
-                    frame: b + 1,
-                    frames: j - b - 1,
-                    distance,
-                });
-                last = j;
-                j += 1;
-            }
-            None if times[j] - times[first] <= params.spike_s + 1e-12 => {
-                // the track began with a spike: drop what came before
-                for s in positions.iter_mut().take(j).skip(first) {
-                    *s = None;
-                }
-                warnings.push(Warning::Spike {
-                    body: name.to_owned(),
-                    frame: first,
-                    frames: j - first,
-                    distance: p.distance(q),
-                });
-                last = j;
-                j += 1;
-            }
-            None => {
-                return Err(SceneError::Teleport {
-                    frame: j,
-                    body: name.to_owned(),
-                    distance: p.distance(q),
-                    seconds: times[j] - times[last],
-                });
-            }
         }
     }
     Ok(())
+}
+
+/// Seen samples on each side of a gap that anchor its interpolation.
+const EDGE: usize = 7;
+
+/// Samples at the end of a piece that stand for it when pieces are compared.
+const ANCHOR: usize = 5;
+
+/// The anchor of one side of a gap: the frame of the middle of the run of seen samples
+/// next to the gap (walked away from the gap, at most [`EDGE`]), and the per-coordinate
+/// median of the run.
+fn anchor(positions: &[Option<Point3>], away: impl Iterator<Item = usize>) -> (usize, Point3) {
+    let run: Vec<(usize, Point3)> = away.map_while(|k| positions[k].map(|p| (k, p))).collect();
+    let median = |f: &dyn Fn(&Point3) -> f64| {
+        let mut v: Vec<f64> = run.iter().map(|(_, p)| f(p)).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mid = run[(run.len() - 1) / 2].0;
+    (mid, Point3::new(median(&|p| p.x), median(&|p| p.y), median(&|p| p.z)))
 }
 
 /// Linear interpolation across gaps up to the limit; longer gaps and the ends are held at
@@ -592,8 +679,12 @@ fn fill_gaps(
             });
         }
         match (prev, positions.get(i).copied().flatten()) {
-            (Some((a, pa)), Some(pb)) if len <= limit => {
-                let span = (i - a) as f64;
+            (Some(_), Some(_)) if len <= limit => {
+                // anchor each side on the median of up to seven seen samples, so that an
+                // outlier at the edge of the gap does not bend the whole fill
+                let (a, pa) = anchor(&positions, (start.saturating_sub(EDGE)..start).rev());
+                let (b, pb) = anchor(&positions, i..(i + EDGE).min(n));
+                let span = (b - a) as f64;
                 for k in start..=end {
                     out.push(pa.lerp(pb, (k - a) as f64 / span));
                 }

@@ -1,0 +1,141 @@
+//! The C3D reader on files written by two other writers (the Python packages `c3d` and
+//! `ezc3d`, see `xtask/python/make_c3d_fixtures.py`), against the crate `c3dio`, and on
+//! corrupted bytes.
+
+use hirl_scene::recording::{BodyKind, SourceFormat, parse_c3d};
+use hirl_scene::{EventKind, ExtractParams, RawRecording, ReadParams, Recording, Scene, UpAxis, extract};
+
+fn fixture(name: &str) -> Vec<u8> {
+    let path = format!("{}/../../fixtures/recordings/{name}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+const C3D_FILES: [&str; 3] = ["task1_short.c3d", "task1_short_int.c3d", "task1_short_ezc3d.c3d"];
+
+#[test]
+fn c3d_files_of_two_writers_hold_the_csv_recording() {
+    let scene = Scene::lab();
+    let csv = RawRecording::parse(&fixture("task1_short.csv")).unwrap();
+    for name in C3D_FILES {
+        let raw = RawRecording::parse(&fixture(name)).unwrap();
+        assert!(matches!(raw.format, SourceFormat::C3d { .. }), "{name}");
+        assert_eq!(raw.rate_hz, 30.0, "{name}");
+        assert_eq!(raw.up, UpAxis::Z, "{name}");
+        assert_eq!(raw.times.len(), csv.times.len(), "{name}");
+        assert_eq!(raw.tracks.len(), 11, "{name}");
+        // integers hold 0.1 mm steps, truncated: at most 0.1 mm per axis
+        let tolerance = if name.contains("_int") {
+            0.1e-3 * 3f64.sqrt()
+        } else {
+            1e-6
+        };
+        for t in &raw.tracks {
+            assert_eq!(t.kind, BodyKind::Point);
+            let c = csv.tracks.iter().find(|c| c.name == t.name).unwrap();
+            for (f, (a, b)) in t.positions.iter().zip(&c.positions).enumerate() {
+                match (a, b) {
+                    (Some(a), Some(b)) => {
+                        let pa = scene.capture().to_scene(*a, UpAxis::Z);
+                        let pb = scene.capture().to_scene(*b, UpAxis::Y);
+                        assert!(
+                            pa.distance(pb) < tolerance,
+                            "{name} {} frame {f}: {pa:?} {pb:?}",
+                            t.name
+                        );
+                    }
+                    (None, None) => {}
+                    _ => panic!("{name} {} frame {f}: seen in one file only", t.name),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn c3d_and_csv_give_the_same_sequences() {
+    let scene = Scene::lab();
+    let kinds = |bytes: &[u8]| -> Vec<EventKind> {
+        let rec = Recording::parse(&scene, bytes, &ReadParams::default()).unwrap();
+        let seq = extract(&scene, &rec, &ExtractParams::default()).unwrap();
+        seq.events.iter().map(|e| e.kind).collect()
+    };
+    let expected = kinds(&fixture("task1_short.csv"));
+    assert!(expected.len() >= 3);
+    for name in C3D_FILES {
+        assert_eq!(kinds(&fixture(name)), expected, "{name}");
+    }
+}
+
+#[test]
+fn the_reader_agrees_with_c3dio() {
+    for name in C3D_FILES {
+        let bytes = fixture(name);
+        let ours = parse_c3d(&bytes).unwrap();
+        let theirs = c3dio::C3d::from_bytes(&bytes).unwrap();
+        let points = &theirs.points;
+        assert_eq!(points.labels.len(), ours.tracks.len(), "{name}");
+        assert_eq!(points.points.rows(), ours.times.len(), "{name}");
+        assert!((f64::from(points.frame_rate) - ours.rate_hz).abs() < 1e-6);
+        for (p, t) in ours.tracks.iter().enumerate() {
+            assert_eq!(points.labels[p].trim(), t.name);
+            for f in 0..ours.times.len() {
+                let m = &points.points[(f, p)];
+                let seen = m.residual >= 0.0 && m.point.iter().all(|v| v.is_finite());
+                match t.positions[f] {
+                    None => assert!(!seen, "{name} {} frame {f}: c3dio sees it", t.name),
+                    Some(v) => {
+                        assert!(seen, "{name} {} frame {f}: c3dio does not see it", t.name);
+                        for k in 0..3 {
+                            // ours in metres, c3dio in the file's millimetres
+                            assert!((v[k] * 1000.0 - f64::from(m.point[k])).abs() < 1e-3, "{name} frame {f}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn truncated_and_corrupted_c3d_files_are_errors_not_panics() {
+    let bytes = fixture("task1_short_int.c3d");
+    let full = parse_c3d(&bytes).unwrap();
+    let mut cut_errors = 0;
+    for cut in (0..bytes.len()).step_by(97) {
+        // a cut inside the final padding loses nothing; any other cut is an error
+        match parse_c3d(&bytes[..cut]) {
+            Ok(r) => assert!(r == full, "a cut at {cut} reads different data"),
+            Err(e) => {
+                assert!(e.to_string().contains("C3D, byte"), "{e}");
+                cut_errors += 1;
+            }
+        }
+    }
+    assert!(cut_errors > 250, "{cut_errors}");
+    let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut errors = 0;
+    for _ in 0..3000 {
+        let mut b = bytes.clone();
+        for _ in 0..4 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let i = (x % b.len() as u64) as usize;
+            b[i] = (x >> 40) as u8;
+        }
+        // only the outcome matters: an error or a recording, never a panic
+        errors += usize::from(parse_c3d(&b).is_err());
+    }
+    assert!(errors > 0, "some corruptions must be caught");
+}
+
+#[test]
+fn c3d_key_byte_and_processor_are_checked() {
+    let mut bytes = fixture("task1_short.c3d");
+    bytes[1] = 0x51;
+    assert!(parse_c3d(&bytes).unwrap_err().to_string().contains("key byte"));
+    let mut bytes = fixture("task1_short.c3d");
+    let p = (usize::from(bytes[0]) - 1) * 512 + 3;
+    bytes[p] = 99;
+    assert!(parse_c3d(&bytes).unwrap_err().to_string().contains("processor type 99"));
+}

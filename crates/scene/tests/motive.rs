@@ -1,0 +1,443 @@
+//! Reading Motive CSV exports: the layouts of Motive 2 and 3, units, skeleton bones, gaps,
+//! spikes, and every bad recording the issue names, on a small synthetic take (a person
+//! carrying the blue cup from the big shelf to the table) written here frame by frame.
+
+use hirl_scene::{
+    BranchAction, EventKind, ExtractParams, Location, MacroAction, Object, Point3, ReadParams, Recording, Scene,
+    SceneError, Sequences, UpAxis, Warning, Zone, extract,
+};
+
+const RATE: f64 = 120.0;
+const FRAMES: usize = 450;
+
+/// The take: the person stands at the big shelf, lifts the blue cup (frames 120–150),
+/// walks to the table (150–300), puts the cup down (300–330) and stands.
+#[derive(Clone)]
+struct Take {
+    person: Vec<Option<Point3>>,
+    objects: Vec<Vec<Option<Point3>>>,
+    extra: Vec<(String, Vec<Option<Point3>>)>,
+}
+
+fn lerp(a: Point3, b: Point3, t: f64) -> Point3 {
+    a.lerp(b, t.clamp(0.0, 1.0))
+}
+
+fn take() -> Take {
+    let start = Point3::new(0.85, 2.5, 1.0);
+    let end = Point3::new(1.66, 2.5, 1.0);
+    let person: Vec<Point3> = (0..FRAMES)
+        .map(|f| lerp(start, end, (f as f64 - 150.0) / 150.0))
+        .collect();
+    let carry = |f: usize| {
+        let p = person[f];
+        Point3::new(p.x + 0.3, p.y, 0.95)
+    };
+    let rest = [
+        Point3::new(0.28, 2.5, 0.75),
+        Point3::new(3.0, 0.3, 0.4),
+        Point3::new(3.2, 0.3, 0.4),
+        Point3::new(3.4, 0.3, 0.8),
+        Point3::new(0.28, 2.2, 0.35),
+        Point3::new(0.28, 2.8, 0.35),
+        Point3::new(0.28, 2.2, 1.15),
+        Point3::new(0.28, 2.8, 1.15),
+        Point3::new(2.9, 2.3, 0.75),
+        Point3::new(0.28, 2.5, 1.55),
+    ];
+    let slot = Point3::new(2.1, 2.5, 0.75);
+    let cup: Vec<Point3> = (0..FRAMES)
+        .map(|f| match f {
+            0..=120 => rest[0],
+            121..=150 => lerp(rest[0], carry(150), (f - 120) as f64 / 30.0),
+            151..=299 => carry(f),
+            300..=330 => lerp(carry(300), slot, (f - 300) as f64 / 30.0),
+            _ => slot,
+        })
+        .collect();
+    let mut objects: Vec<Vec<Option<Point3>>> = rest.iter().map(|r| vec![Some(*r); FRAMES]).collect();
+    objects[0] = cup.into_iter().map(Some).collect();
+    Take {
+        person: person.into_iter().map(Some).collect(),
+        objects,
+        extra: Vec::new(),
+    }
+}
+
+struct Layout {
+    version: &'static str,
+    units: (&'static str, f64),
+    person: &'static str,
+    person_kind: &'static str,
+}
+
+const MOTIVE2: Layout = Layout {
+    version: "1.23",
+    units: ("Meters", 1.0),
+    person: "Hip",
+    person_kind: "Rigid Body",
+};
+
+/// Writes a take as Motive does: rigid bodies with rotation, position and mean marker
+/// error; a bone with rotation and position.
+fn motive(scene: &Scene, t: &Take, l: &Layout) -> String {
+    let mut bodies: Vec<(&str, String, &Vec<Option<Point3>>)> = Vec::new();
+    for (o, track) in scene.objects().iter().zip(&t.objects) {
+        bodies.push(("Rigid Body", o.body().to_owned(), track));
+    }
+    bodies.push((l.person_kind, l.person.to_owned(), &t.person));
+    for (name, track) in &t.extra {
+        bodies.push(("Rigid Body", name.clone(), track));
+    }
+    let mut out = format!(
+        "Format Version,{},Take Name,test,Capture Frame Rate,120.000000,Export Frame Rate,120.000000,\
+         Total Exported Frames,{FRAMES},Rotation Type,Quaternion,Length Units,{},Coordinate Space,Global\n\n",
+        l.version, l.units.0
+    );
+    let mut rows = [
+        String::from(",Type"),
+        String::from(",Name"),
+        String::from(",ID"),
+        String::from(",Parent"),
+        String::from(","),
+        String::from("Frame,Time (Seconds)"),
+    ];
+    for (i, (kind, name, _)) in bodies.iter().enumerate() {
+        let mut cols = vec![
+            ("Rotation", "X"),
+            ("Rotation", "Y"),
+            ("Rotation", "Z"),
+            ("Rotation", "W"),
+            ("Position", "X"),
+            ("Position", "Y"),
+            ("Position", "Z"),
+        ];
+        if *kind == "Rigid Body" {
+            cols.push(("Mean Marker Error", ""));
+        }
+        for (q, a) in cols {
+            rows[0] += &format!(",{kind}");
+            rows[1] += &format!(",{name}");
+            rows[2] += &format!(",{}", i + 1);
+            rows[3] += ",";
+            rows[4] += &format!(",{q}");
+            rows[5] += &format!(",{a}");
+        }
+    }
+    for (i, r) in rows.iter().enumerate() {
+        if i == 3 && l.version == "1.23" {
+            continue;
+        }
+        out += r;
+        out.push('\n');
+    }
+    for f in 0..FRAMES {
+        out += &format!("{f},{:.6}", f as f64 / RATE);
+        for (kind, _, track) in &bodies {
+            let error = *kind == "Rigid Body";
+            match track[f] {
+                Some(p) => {
+                    let v = scene.capture().from_scene(p, UpAxis::Y).map(|x| x * l.units.1);
+                    out += &format!(",0,0,0,1,{:.6},{:.6},{:.6}", v[0], v[1], v[2]);
+                    if error {
+                        out += ",0.000300";
+                    }
+                }
+                None => out += if error { ",,,,,,,," } else { ",,,,,,," },
+            }
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn read(scene: &Scene, text: &str) -> Result<Sequences, SceneError> {
+    let rec = Recording::parse(scene, text.as_bytes(), &ReadParams::default())?;
+    extract(scene, &rec, &ExtractParams::default())
+}
+
+fn kinds(s: &Sequences) -> Vec<EventKind> {
+    s.events.iter().map(|e| e.kind).collect()
+}
+
+fn expected_kinds() -> Vec<EventKind> {
+    let cup = Object::ALL[0];
+    vec![
+        EventKind::Grasp {
+            object: cup,
+            from: Location::BigShelf,
+        },
+        EventKind::Zone {
+            from: Zone::BigShelf,
+            to: Zone::Away,
+        },
+        EventKind::Zone {
+            from: Zone::Away,
+            to: Zone::Table,
+        },
+        EventKind::Release {
+            object: cup,
+            to: Location::Table,
+        },
+    ]
+}
+
+#[test]
+fn a_carry_is_read_as_one_macro_action_at_every_level() {
+    let scene = Scene::lab();
+    let s = read(&scene, &motive(&scene, &take(), &MOTIVE2)).unwrap();
+    assert_eq!((s.frames, s.rate_hz), (FRAMES, RATE));
+    assert_eq!(kinds(&s), expected_kinds());
+    // the grasp starts at frame 121, the cup comes to rest at 330; the smoothing windows
+    // (±3 and ±4 frames) bound how far the reader may place them
+    assert!(s.events[0].frame.abs_diff(121) <= 7, "{:?}", s.events[0]);
+    assert!(s.events[3].frame.abs_diff(330) <= 7, "{:?}", s.events[3]);
+    assert_eq!(s.initial.to_string(), "1,2,2,2,1,1,1,1,0,1,1");
+    let states: Vec<String> = s.world_states.iter().map(|w| w.value.to_string()).collect();
+    assert_eq!(
+        states,
+        [
+            "1,2,2,2,1,1,1,1,0,1,1",
+            "3,2,2,2,1,1,1,1,0,1,1",
+            "3,2,2,2,1,1,1,1,0,1,3",
+            "3,2,2,2,1,1,1,1,0,1,0",
+            "0,2,2,2,1,1,1,1,0,1,0"
+        ]
+    );
+    let h1: Vec<String> = s.h1.iter().map(|h| h.value.to_string()).collect();
+    assert_eq!(h1, ["[0,4,0,4,1,1]", "[1,3,0,4,1,1]"]);
+    assert_eq!(s.segments.len(), 1);
+    let seg = &s.segments[0];
+    assert_eq!(seg.macro_action, Some(MacroAction::CupShelvesToTable));
+    assert_eq!((seg.from, seg.to), (Some(Location::BigShelf), Location::Table));
+    for w in seg.states.windows(2) {
+        let a = BranchAction::between(MacroAction::CupShelvesToTable, &w[0].value, &w[1].value);
+        assert!(a.is_some(), "{} -> {} is no branch action", w[0].value, w[1].value);
+    }
+    assert_eq!(s.paths.len(), 1);
+    let p = &s.paths[0];
+    assert_eq!((p.from, p.to), (Zone::BigShelf, Zone::Table));
+    assert!(p.cells.windows(2).all(|w| w[0].is_adjacent8(w[1]) && w[0] != w[1]));
+    assert_eq!(
+        p.cells[0],
+        scene.grid().cell_at(scene.way_point(Zone::BigShelf)).unwrap()
+    );
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+}
+
+#[test]
+fn motive3_layout_millimetres_and_a_skeleton_bone_read_the_same() {
+    let scene = Scene::lab();
+    for layout in [
+        Layout {
+            version: "1.25",
+            units: ("Millimeters", 1000.0),
+            person: "Skeleton 001:Hip",
+            person_kind: "Bone",
+        },
+        Layout {
+            version: "1.24",
+            units: ("Centimeters", 100.0),
+            person: "Skeleton 001_Hip",
+            person_kind: "Bone",
+        },
+        Layout {
+            version: "1.23",
+            units: ("Meters", 1.0),
+            person: "Head",
+            person_kind: "Rigid Body",
+        },
+    ] {
+        let s = read(&scene, &motive(&scene, &take(), &layout)).unwrap();
+        assert_eq!(kinds(&s), expected_kinds(), "{}", layout.version);
+    }
+}
+
+#[test]
+fn gaps_are_interpolated_up_to_the_limit_and_flagged_beyond() {
+    let scene = Scene::lab();
+    let mut t = take();
+    for f in 200..240 {
+        t.objects[0][f] = None; // 0.33 s while carried
+    }
+    for f in 10..110 {
+        t.objects[8][f] = None; // 0.83 s of the jug at rest
+    }
+    let s = read(&scene, &motive(&scene, &t, &MOTIVE2)).unwrap();
+    assert_eq!(kinds(&s), expected_kinds());
+    assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+    assert!(matches!(&s.warnings[0], Warning::LongGap { body, start: 10, end: 109, .. } if body == "jug"));
+}
+
+#[test]
+fn spikes_are_repaired_with_a_warning() {
+    let scene = Scene::lab();
+    let mut t = take();
+    for f in 77..79 {
+        t.objects[8][f] = Some(Point3::new(3.3, 2.6, 0.9));
+    }
+    t.person[260] = Some(Point3::new(1.0, 3.0, 1.0));
+    let s = read(&scene, &motive(&scene, &t, &MOTIVE2)).unwrap();
+    assert_eq!(kinds(&s), expected_kinds());
+    let spikes: Vec<String> = s.warnings.iter().map(|w| w.to_string()).collect();
+    assert_eq!(spikes.len(), 2, "{spikes:?}");
+    assert!(spikes[0].contains("frame 260, body Hip"), "{}", spikes[0]);
+    assert!(spikes[1].contains("frame 77, body jug: 2 frame(s)"), "{}", spikes[1]);
+}
+
+#[test]
+fn furniture_away_from_the_scene_is_flagged() {
+    let scene = Scene::lab();
+    let mut t = take();
+    t.extra
+        .push(("table".into(), vec![Some(Point3::new(2.6, 2.8, 0.75)); FRAMES]));
+    t.extra
+        .push(("big_shelf".into(), vec![Some(Point3::new(0.28, 2.5, 1.8)); FRAMES]));
+    let s = read(&scene, &motive(&scene, &t, &MOTIVE2)).unwrap();
+    assert_eq!(kinds(&s), expected_kinds());
+    assert_eq!(s.warnings.len(), 1);
+    assert!(
+        s.warnings[0].to_string().contains("body table: 0.300 m"),
+        "{}",
+        s.warnings[0]
+    );
+}
+
+/// Each bad recording gives one clear error naming what is wrong and where.
+#[test]
+fn bad_recordings_are_clear_errors() {
+    let scene = Scene::lab();
+    let good = motive(&scene, &take(), &MOTIVE2);
+    let check = |text: &str, fragments: &[&str]| {
+        let e = read(&scene, text).map(|_| ()).unwrap_err().to_string();
+        for f in fragments {
+            assert!(e.contains(f), "expected {f:?} in: {e}");
+        }
+    };
+    // a file cut in the middle of a row
+    let cut = good.len() - good.len() / 3;
+    check(&good[..cut], &["truncated", "frame", "fields where the header has"]);
+    // a file cut at the end of a row
+    let row_end = good[..cut].rfind('\n').unwrap() + 1;
+    check(&good[..row_end], &["truncated: the header announces 450 frames"]);
+    // renames a body in the Name row
+    let rename = |from: &str, to: &str| {
+        good.lines()
+            .map(|l| {
+                if l.starts_with(",Name,") {
+                    l.replace(&format!(",{from}"), &format!(",{to}"))
+                } else {
+                    l.to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    };
+    check(&rename("cup_blue", "mug"), &["unknown rigid body \"mug\""]);
+    check(
+        &rename("cup_pink", "cup_blue"),
+        &["duplicated rigid body \"cup_blue\" (columns 3 and 11)"],
+    );
+    check(&rename("Hip", "Pelvis"), &["unknown rigid body \"Pelvis\""]);
+    let lines: Vec<&str> = good.lines().collect();
+    let data = |f: usize| lines.iter().position(|l| l.starts_with(&format!("{f},"))).unwrap();
+    let mut nan = lines.clone();
+    let mut cells: Vec<String> = nan[data(50)].split(',').map(str::to_owned).collect();
+    cells[2 + 8 * 3 + 5] = "NaN".into(); // cup_green, position Y
+    let row = cells.join(",");
+    nan[data(50)] = &row;
+    check(&(nan.join("\n") + "\n"), &["frame 50, body cup_green", "not finite"]);
+    let mut back = lines.clone();
+    let row = back[data(90)].replacen("0.750000", "0.500000", 1);
+    back[data(90)] = &row;
+    check(&(back.join("\n") + "\n"), &["frame 90", "time goes backwards"]);
+    check(&good.replacen("Format Version,1.23,", "", 1), &["Format Version"]);
+    check(
+        &good.replacen("Meters", "Furlongs", 1),
+        &["unknown length units \"furlongs\""],
+    );
+    let mut bad_number = lines.clone();
+    let row = bad_number[data(7)].replacen(",0.000300", ",x0.3", 1);
+    bad_number[data(7)] = &row;
+    check(
+        &(bad_number.join("\n") + "\n"),
+        &["frame 7", "cup_blue", "\"x0.3\" is not a number"],
+    );
+    check("", &["empty file"]);
+    check("Frame,Time\n", &["Format Version"]);
+
+    let with = |edit: &dyn Fn(&mut Take)| {
+        let mut t = take();
+        edit(&mut t);
+        motive(&scene, &t, &MOTIVE2)
+    };
+    // two objects in hand: the blue plate (on the big shelf) is lifted too and carried
+    check(
+        &with(&|t| {
+            let rest = t.objects[4][0].unwrap();
+            let hand = |f: usize| t.person[f].map(|p| Point3::new(p.x + 0.2, p.y - 0.2, 0.85)).unwrap();
+            for f in 130..FRAMES {
+                t.objects[4][f] = Some(if f < 160 {
+                    lerp(rest, hand(160), (f - 130) as f64 / 30.0)
+                } else {
+                    hand(f)
+                });
+            }
+        }),
+        &["cup_blue and plate_blue are both held", "frame 1"],
+    );
+    // the jug jumps a metre and stays
+    check(
+        &with(&|t| {
+            for f in 200..FRAMES {
+                t.objects[8][f] = Some(Point3::new(2.9, 1.3, 0.75));
+            }
+        }),
+        &["frame 200, body jug: teleports 1.000 m"],
+    );
+    // the red cup slides along the small shelf with nobody near
+    check(
+        &with(&|t| {
+            for f in 200..FRAMES {
+                let d = ((f - 200) as f64 * 0.002).min(0.2);
+                t.objects[2][f] = Some(Point3::new(3.2 - d, 0.3, 0.4));
+            }
+        }),
+        &["body cup_red: moves while the person is", "m away"],
+    );
+    // the blue cup put on the floor, and the person walks off
+    check(
+        &with(&|t| {
+            let floor = Point3::new(1.9, 2.1, 0.0);
+            let hand = t.objects[0][300].unwrap();
+            for f in 300..FRAMES {
+                t.objects[0][f] = Some(lerp(hand, floor, (f - 300) as f64 / 30.0));
+                t.person[f] = Some(lerp(
+                    Point3::new(1.66, 2.5, 1.0),
+                    Point3::new(3.5, 1.2, 1.0),
+                    (f as f64 - 330.0) / 100.0,
+                ));
+            }
+        }),
+        &["body cup_blue: rests at (1.900, 2.100, 0.000) m, on no surface"],
+    );
+    // no person at all
+    check(
+        &motive(
+            &scene,
+            &take(),
+            &Layout {
+                person: "Skeleton 001_Knee",
+                person_kind: "Bone",
+                ..MOTIVE2
+            },
+        ),
+        &["no rigid body \"Hip or Head\"", "the person"],
+    );
+    // an object never seen
+    check(
+        &with(&|t| t.objects[9] = vec![None; FRAMES]),
+        &["body bowl: no valid sample"],
+    );
+}

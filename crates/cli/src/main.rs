@@ -25,6 +25,8 @@ struct Cli {
 enum Command {
     /// Solve a tabular MDP by value iteration.
     Solve(commands::solve::Args),
+    /// Print the state sequences of a motion-capture recording (Motive CSV or C3D).
+    Inspect(commands::inspect::Args),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -34,6 +36,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
     match cli.command {
         Command::Solve(args) => commands::solve::run(&args),
+        Command::Inspect(args) => commands::inspect::run(&args),
     }
 }
 

@@ -53,7 +53,7 @@ impl Personality {
             },
             gait: Gait {
                 speed: rng.random_range(1.0..1.35),
-                accel: rng.random_range(0.7..1.1),
+                accel: rng.random_range(0.9..1.4),
                 lateral_accel: rng.random_range(0.6..1.0),
                 corner: rng.random_range(0.25..0.45),
                 sway: rng.random_range(0.015..0.03),

@@ -44,7 +44,10 @@ fn the_fixture_recovers_the_demonstrators_log() {
         .unwrap();
     assert_eq!(seq.initial, initial);
     assert_eq!(seq.rate_hz, 30.0);
-    assert_eq!(seq.frames, 281);
+    let csv = String::from_utf8(fixture("task1_short.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let total = header.iter().position(|k| *k == "Total Exported Frames").unwrap();
+    assert_eq!(seq.frames.to_string(), header[total + 1]);
 }
 
 #[test]

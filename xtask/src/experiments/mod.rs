@@ -4,6 +4,8 @@
 //! (the resolved configuration, seed included), `report.md` (every measured number beside
 //! the figure the document reports), `metrics.json`, and figures as SVG and PNG.
 
+mod scene;
+
 use crate::util::{write_atomic, write_json};
 use anyhow::{Result, bail};
 use std::path::{Path, PathBuf};
@@ -56,7 +58,11 @@ pub(crate) struct Experiment {
 }
 
 /// Every experiment, in the order they are listed.
-const EXPERIMENTS: &[Experiment] = &[];
+const EXPERIMENTS: &[Experiment] = &[Experiment {
+    name: "scene",
+    about: "the table-setting world: room, zones, feature maps, recorded paths, demonstrator round trip",
+    run: scene::run,
+}];
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     if args.name == "list" {

@@ -509,59 +509,120 @@ fn drop_spikes(
         let (tb, b) = anchor(positions, (q.0..=q.1).take(ANCHOR));
         a.distance(b) <= allowed(ta, tb)
     };
-    // drop the smallest spike first, then look again
-    loop {
-        let mut best: Option<(usize, usize, usize)> = None; // (samples, first piece, end piece)
-        for i in 0..pieces.len() {
-            let mut total = 0;
-            for j in i..pieces.len() {
-                total += pieces[j].2;
-                if total > max_run {
-                    break;
-                }
-                if best.is_some_and(|b| b.0 <= total) {
-                    break;
-                }
-                let prev = i.checked_sub(1).map(|p| pieces[p]);
-                let next = pieces.get(j + 1).copied();
-                let head = (pieces[i].0, pieces[i].1);
-                let tail = (pieces[j].0, pieces[j].1);
-                let off_left = prev.is_some_and(|p| !agree(positions, (p.0, p.1), head));
-                let off_right = next.is_some_and(|q| !agree(positions, tail, (q.0, q.1)));
-                let neighbours_agree = match (prev, next) {
-                    (Some(p), Some(q)) => agree(positions, (p.0, p.1), (q.0, q.1)),
-                    (None, None) => false,
-                    _ => true,
-                };
-                if neighbours_agree && (off_left || off_right) {
-                    best = Some((total, i, j + 1));
-                    break;
+    // A short piece between two long ones that agree (within `max_gap_s`) is a spike when
+    // it lies off the line between them: farther than `jump_slack` plus what an acceleration
+    // of ACCEL allows over the time to the nearer long piece. Otherwise a short piece is a
+    // spike when it disagrees with the long piece nearer in time, or, without any long piece,
+    // with a neighbour while its neighbours agree.
+    const ACCEL: f64 = 20.0;
+    let mut dropped: Vec<usize> = Vec::new();
+    for i in 0..pieces.len() {
+        if pieces[i].2 > max_run {
+            continue;
+        }
+        let me = (pieces[i].0, pieces[i].1);
+        let long_left = pieces[..i].iter().rev().find(|p| p.2 > max_run).copied();
+        let long_right = pieces[i + 1..].iter().find(|p| p.2 > max_run).copied();
+        if let (Some(l), Some(r)) = (long_left, long_right)
+            && times[r.0] - times[l.1] <= params.max_gap_s
+        {
+            if !agree(positions, (l.0, l.1), (r.0, r.1)) {
+                continue;
+            }
+            let (ta, pa) = anchor(positions, (l.0..=l.1).rev().take(ANCHOR));
+            let (tb, pb) = anchor(positions, (r.0..=r.1).take(ANCHOR));
+            let span = times[tb] - times[ta];
+            let mut off = 0;
+            for k in me.0..=me.1 {
+                let u = (times[k] - times[ta]) / span;
+                let near = (times[k] - times[ta]).min(times[tb] - times[k]);
+                let tolerance = params.jump_slack + 0.5 * ACCEL * near * near;
+                if at(positions, k).distance(pa.lerp(pb, u)) > tolerance {
+                    off += 1;
                 }
             }
+            if 2 * off > pieces[i].2 {
+                dropped.push(i);
+            }
+            continue;
         }
-        let Some((total, i, j)) = best else { break };
-        let prev = i.checked_sub(1).map(|p| pieces[p]);
-        let next = pieces.get(j).copied();
-        let (first, last) = (pieces[i].0, pieces[j - 1].1);
-        let reference = match (prev, next) {
-            (Some(p), _) => at(positions, p.1),
-            (None, Some(q)) => at(positions, q.0),
-            (None, None) => unreachable!("a lone group is never dropped"),
+        // one long piece on the side nearer in time, or on the only side: its motion
+        // extrapolated (position and velocity from its samples next to the short piece)
+        let nearest = match (long_left, long_right) {
+            (Some(l), Some(r)) => Some(if times[me.0] - times[l.1] <= times[r.0] - times[me.1] {
+                l
+            } else {
+                r
+            }),
+            (l, r) => l.or(r),
         };
-        let distance = (first..=last)
-            .filter_map(|k| positions[k])
-            .map(|p| p.distance(reference))
-            .fold(0.0, f64::max);
-        for s in positions.iter_mut().take(last + 1).skip(first) {
-            *s = None;
+        if let Some(x) = nearest {
+            let (near, far) = if x.0 < me.0 {
+                let near = anchor(positions, (x.0..=x.1).rev().take(ANCHOR));
+                (near, anchor(positions, (x.0..=x.1).rev().skip(ANCHOR).take(ANCHOR)))
+            } else {
+                let near = anchor(positions, (x.0..=x.1).take(ANCHOR));
+                (near, anchor(positions, (x.0..=x.1).skip(ANCHOR).take(ANCHOR)))
+            };
+            let dt = times[far.0] - times[near.0];
+            let v = [
+                (far.1.x - near.1.x) / dt,
+                (far.1.y - near.1.y) / dt,
+                (far.1.z - near.1.z) / dt,
+            ];
+            let mut off = 0;
+            for k in me.0..=me.1 {
+                let h = times[k] - times[near.0];
+                let pred = Point3::new(near.1.x + v[0] * h, near.1.y + v[1] * h, near.1.z + v[2] * h);
+                let tolerance = params.jump_slack + 0.5 * ACCEL * h * h;
+                if at(positions, k).distance(pred) > tolerance {
+                    off += 1;
+                }
+            }
+            if 2 * off > pieces[i].2 {
+                dropped.push(i);
+            }
+            continue;
         }
+        let left = i.checked_sub(1).map(|k| pieces[k]);
+        let right = pieces.get(i + 1).copied();
+        let off_left = left.is_some_and(|p| !agree(positions, (p.0, p.1), me));
+        let off_right = right.is_some_and(|q| !agree(positions, me, (q.0, q.1)));
+        let sides_agree = match (left, right) {
+            (Some(p), Some(q)) => agree(positions, (p.0, p.1), (q.0, q.1)),
+            (None, None) => false,
+            _ => true,
+        };
+        if sides_agree && (off_left || off_right) {
+            dropped.push(i);
+        }
+    }
+    for &i in &dropped {
+        let (first, last, samples) = pieces[i];
+        let reference = (0..i)
+            .rev()
+            .chain(i + 1..pieces.len())
+            .find(|k| !dropped.contains(k))
+            .map(|k| at(positions, pieces[k].0));
+        let distance = reference.map_or(0.0, |r| {
+            (first..=last)
+                .filter_map(|k| positions[k])
+                .map(|p| p.distance(r))
+                .fold(0.0, f64::max)
+        });
         warnings.push(Warning::Spike {
             body: name.to_owned(),
             frame: first,
-            frames: total,
+            frames: samples,
             distance,
         });
-        pieces.drain(i..j);
+    }
+    for &i in dropped.iter().rev() {
+        let (first, last, _) = pieces[i];
+        for s in positions.iter_mut().take(last + 1).skip(first) {
+            *s = None;
+        }
+        pieces.remove(i);
     }
     // a jump between two long pieces may still be a spike at the edge of one of them, when
     // its jump in or out stayed under the threshold: look for the track's return within

@@ -97,6 +97,9 @@ pub(crate) struct Check {
     pub(crate) states_equal: bool,
     /// Largest difference of an event's frame, when the events are equal.
     pub(crate) max_frame_difference: Option<usize>,
+    /// The event of that difference.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) worst_event: Option<String>,
     /// Warnings of the reader.
     pub(crate) warnings: usize,
     /// The reader's error, if it refused the recording.
@@ -115,6 +118,7 @@ pub(crate) fn record(scene: &Scene, p: &Planned) -> Result<(Demonstration, Recor
         events_equal: false,
         states_equal: false,
         max_frame_difference: None,
+        worst_event: None,
         warnings: 0,
         error: Some(format!("{e:#}")),
     });
@@ -130,18 +134,19 @@ pub(crate) fn read_back(scene: &Scene, demo: &Demonstration, bytes: &[u8]) -> Re
     let events_equal = kinds(&seq.events) == kinds(&demo.events);
     let values = |s: &[hirl_scene::Span<WorldState>]| s.iter().map(|x| x.value).collect::<Vec<_>>();
     let states_equal = values(&seq.world_states) == values(&demo.world_states);
-    let max_frame_difference = events_equal.then(|| {
-        demo.events
-            .iter()
-            .zip(&seq.events)
-            .map(|(a, b)| a.frame.abs_diff(b.frame))
-            .max()
-            .unwrap_or(0)
-    });
+    let worst = demo
+        .events
+        .iter()
+        .zip(&seq.events)
+        .max_by_key(|(a, b)| a.frame.abs_diff(b.frame))
+        .filter(|_| events_equal);
+    let max_frame_difference = events_equal.then(|| worst.map_or(0, |(a, b)| a.frame.abs_diff(b.frame)));
+    let worst_event = worst.map(|(a, b)| format!("{:?} done at {}, read at {}", a.kind, a.frame, b.frame));
     Ok(Check {
         events_equal,
         states_equal,
         max_frame_difference,
+        worst_event,
         warnings: seq.warnings.len(),
         error: None,
     })

@@ -168,7 +168,7 @@ impl<'a, R: Rng> Sim<'a, R> {
         }
     }
 
-    /// Walks to `goal`. A walk that would skim a zone's boundary (come within a centimetre
+    /// Walks to `goal`. A walk that would skim a zone's boundary (come within two centimetres
     /// of entering or leaving a zone without doing so) is walked differently: where the
     /// person is would otherwise depend on millimetres, and its own log would not be
     /// well defined.
@@ -402,13 +402,17 @@ fn start_position(scene: &Scene, zone: Zone, clearance: f64, rng: &mut impl Rng)
     scene.way_point(zone)
 }
 
-/// How far from a zone's thresholds a walk keeps unless it crosses them, metres: ten times
-/// the recording's marker noise.
-const ZONE_MARGIN: f64 = 0.01;
+/// How far from a zone's thresholds a walk keeps unless it crosses them, metres: twenty
+/// times the recording's marker noise.
+const ZONE_MARGIN: f64 = 0.02;
+
+/// Longest stay within `ZONE_MARGIN` of a zone threshold while crossing it, frames (0.15 s
+/// at 120 Hz): a slow or grazing crossing leaves its frame ill defined.
+const BAND_FRAMES: usize = 18;
 
 /// Whether the hip path comes within `margin` of a zone threshold (a circle's radius, or
-/// the radius plus the hysteresis) and leaves that band on the side it came from, or
-/// starts or ends inside it.
+/// the radius plus the hysteresis) and leaves that band on the side it came from, stays in
+/// it longer than `BAND_FRAMES`, or starts or ends inside it.
 pub(crate) fn skims_a_zone(scene: &Scene, hips: &[Point3], margin: f64) -> bool {
     let side = |d: f64, thr: f64| {
         if d < thr - margin {
@@ -424,8 +428,13 @@ pub(crate) fn skims_a_zone(scene: &Scene, hips: &[Point3], margin: f64) -> bool 
         for thr in [c.radius, c.radius + scene.zone_hysteresis()] {
             let mut prev: Option<i8> = None;
             let mut entered_from = 0i8;
+            let mut inside = 0usize;
             for h in hips {
                 let s = side(c.center.distance(h.plane()), thr);
+                inside = if s == 0 { inside + 1 } else { 0 };
+                if inside > BAND_FRAMES {
+                    return true;
+                }
                 match prev {
                     None if s == 0 => return true,
                     Some(p) if p != 0 && s == 0 => entered_from = p,

@@ -192,8 +192,10 @@ pub struct BranchSegment {
     pub states: Vec<Span<BranchState>>,
 }
 
-/// A walk of the person between two zones: the H3 demonstration from the way point of one
-/// zone to that of another.
+/// A walk of the person between two zones: an H3 demonstration. The cells run from where
+/// the person stood at the start (a grasp, a release, or the first frame) to where they
+/// stood at the end; `from` and `to` name the zones whose way points the navigation level
+/// plans between (thesis §4.3.4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WalkingPath {
     /// Zone at the start.

@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 /// Recordings in the round trip.
-const ROUND_TRIP: usize = 160;
+const ROUND_TRIP: usize = 480;
 /// Recordings whose walking paths are drawn.
 const DRAWN: usize = 3;
 
@@ -426,6 +426,21 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     let n = results.len();
     let exact_events = results.iter().filter(|r| r.check.events_equal).count();
     let exact_states = results.iter().filter(|r| r.check.states_equal).count();
+    let worst = results
+        .iter()
+        .zip(&planned)
+        .filter(|(r, _)| r.check.max_frame_difference.is_some())
+        .max_by_key(|(r, _)| r.check.max_frame_difference)
+        .map(|(r, p)| {
+            format!(
+                "task {} from {}, seed {}: {}",
+                p.task,
+                p.initial,
+                p.seed,
+                r.check.worst_event.clone().unwrap_or_default()
+            )
+        })
+        .unwrap_or_default();
     let mut diffs: Vec<usize> = results.iter().filter_map(|r| r.check.max_frame_difference).collect();
     diffs.sort_unstable();
     let q = |f: f64| {
@@ -568,6 +583,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             "world_states_equal": exact_states,
             "reader_errors": errors,
             "max_frame_difference": diffs.last().copied().unwrap_or(0),
+            "max_frame_difference_event": worst,
             "median_of_max_frame_difference": q(0.5),
             "p95_of_max_frame_difference": q(0.95),
             "reader_warnings": warnings,

@@ -215,7 +215,7 @@ impl fmt::Display for Warning {
 /// How raw tracks are cleaned.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadParams {
-    /// Longest gap filled by linear interpolation, seconds; longer gaps are flagged.
+    /// Longest gap filled by interpolation, seconds; longer gaps are flagged.
     pub max_gap_s: f64,
     /// Fastest credible motion of any body, metres per second.
     pub max_speed: f64,
@@ -325,8 +325,10 @@ impl Recording {
     /// (bones and markers other than the person's are ignored, C3D points too). A sample
     /// that jumps farther from the last accepted one than `max_speed` allows is dropped if
     /// the track returns within `spike_s` (a spike, with a warning), else it is a teleport.
-    /// Gaps up to `max_gap_s` are filled by linear interpolation, longer ones by holding the
-    /// last seen position, with a warning.
+    /// Gaps up to `max_gap_s` are filled by interpolation (a cubic Hermite curve through the
+    /// positions and velocities on both sides where 21 seen samples flank the gap on
+    /// each side, a straight line otherwise), longer ones by holding the last seen position,
+    /// with a warning.
     ///
     /// # Errors
     /// [`SceneError::Parameter`], [`SceneError::NoFrames`], [`SceneError::UnknownBody`],
@@ -700,7 +702,8 @@ fn anchor(positions: &[Option<Point3>], away: impl Iterator<Item = usize>) -> (u
     (mid, Point3::new(median(&|p| p.x), median(&|p| p.y), median(&|p| p.z)))
 }
 
-/// Linear interpolation across gaps up to the limit; longer gaps and the ends are held at
+/// Interpolation across gaps up to the limit (cubic Hermite where both sides give a
+/// velocity, linear otherwise); longer gaps and the ends are held at
 /// the nearest seen position (with a warning beyond the limit).
 fn fill_gaps(
     name: &str,
@@ -742,12 +745,58 @@ fn fill_gaps(
         match (prev, positions.get(i).copied().flatten()) {
             (Some(_), Some(_)) if len <= limit => {
                 // anchor each side on the median of up to seven seen samples, so that an
-                // outlier at the edge of the gap does not bend the whole fill
-                let (a, pa) = anchor(&positions, (start.saturating_sub(EDGE)..start).rev());
-                let (b, pb) = anchor(&positions, i..(i + EDGE).min(n));
+                // outlier at the edge of the gap does not bend the whole fill; with two more
+                // runs of seven seen beyond them, each side also gives a velocity (second
+                // order, from the three medians) and the fill is a cubic Hermite curve (a
+                // walk on a curve is not cut short by its chord)
+                let runs_a: Vec<Vec<usize>> = (0..3)
+                    .map(|j| {
+                        (start.saturating_sub((j + 1) * EDGE)..start.saturating_sub(j * EDGE))
+                            .rev()
+                            .collect()
+                    })
+                    .collect();
+                let runs_b: Vec<Vec<usize>> = (0..3)
+                    .map(|j| ((i + j * EDGE).min(n)..(i + (j + 1) * EDGE).min(n)).collect())
+                    .collect();
+                let (a, pa) = anchor(&positions, runs_a[0].iter().copied());
+                let (b, pb) = anchor(&positions, runs_b[0].iter().copied());
+                let complete = |runs: &[Vec<usize>]| {
+                    runs.iter()
+                        .all(|r| r.len() == EDGE && r.iter().all(|k| positions[*k].is_some()))
+                };
+                // d/dk at the first of three equally spaced anchors k0, k0 + h, k0 + 2h
+                let velocity = |runs: &[Vec<usize>]| {
+                    let [(k0, p0), (k1, p1), (_, p2)] = [0, 1, 2].map(|j| anchor(&positions, runs[j].iter().copied()));
+                    let h = k1 as f64 - k0 as f64;
+                    let d = |x0: f64, x1: f64, x2: f64| (-3.0 * x0 + 4.0 * x1 - x2) / (2.0 * h);
+                    [d(p0.x, p1.x, p2.x), d(p0.y, p1.y, p2.y), d(p0.z, p1.z, p2.z)]
+                };
                 let span = (b - a) as f64;
-                for k in start..=end {
-                    out.push(pa.lerp(pb, (k - a) as f64 / span));
+                if complete(&runs_a) && complete(&runs_b) {
+                    let (va, vb) = (velocity(&runs_a), velocity(&runs_b));
+                    for k in start..=end {
+                        let t = (k - a) as f64 / span;
+                        let (t2, t3) = (t * t, t * t * t);
+                        let (h00, h10, h01, h11) = (
+                            2.0 * t3 - 3.0 * t2 + 1.0,
+                            t3 - 2.0 * t2 + t,
+                            3.0 * t2 - 2.0 * t3,
+                            t3 - t2,
+                        );
+                        let c = |p0: f64, v0: f64, p1: f64, v1: f64| {
+                            h00 * p0 + h10 * span * v0 + h01 * p1 + h11 * span * v1
+                        };
+                        out.push(Point3::new(
+                            c(pa.x, va[0], pb.x, vb[0]),
+                            c(pa.y, va[1], pb.y, vb[1]),
+                            c(pa.z, va[2], pb.z, vb[2]),
+                        ));
+                    }
+                } else {
+                    for k in start..=end {
+                        out.push(pa.lerp(pb, (k - a) as f64 / span));
+                    }
                 }
             }
             (Some((_, pa)), _) => out.extend(std::iter::repeat_n(pa, len)),
@@ -829,6 +878,31 @@ mod tests {
             "{}",
             w[0]
         );
+    }
+
+    #[test]
+    fn a_gap_on_a_curved_walk_follows_the_curve_not_its_chord() {
+        // a walk at 1 m/s on a circle of radius 1 m, 0.4 s (48 frames) unseen
+        let params = ReadParams::default();
+        let on_circle = |f: usize| {
+            let a = f as f64 / 120.0;
+            Point3::new(a.cos(), a.sin(), 1.0)
+        };
+        let mut v: Vec<Option<Point3>> = (0..200).map(|f| Some(on_circle(f))).collect();
+        for s in v.iter_mut().take(124).skip(76) {
+            *s = None;
+        }
+        let mut w = Vec::new();
+        let t = fill_gaps("b", v, 120.0, &params, &mut w).unwrap();
+        assert!(w.is_empty());
+        let worst = (76..124)
+            .map(|f| t.positions()[f].distance(on_circle(f)))
+            .fold(0.0, f64::max);
+        // the chord between the anchors (frames 72 and 127) misses the arc by
+        // 1 - cos(55/240) = 26 mm at its middle
+        let chord = on_circle(72).lerp(on_circle(127), 0.5).distance(on_circle(100));
+        assert!(chord > 0.02, "{chord}");
+        assert!(worst < 0.001, "the fill is {worst:.4} m off the arc");
     }
 
     #[test]

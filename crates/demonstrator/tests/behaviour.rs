@@ -1,0 +1,176 @@
+//! How the demonstrator behaves: it finishes every task, keeps clear of the furniture,
+//! walks at human speeds, stands still to grasp and release, moves an object only while it
+//! carries it, and is reproducible from its seed.
+
+use hirl_demonstrator::{Demonstration, NoiseParams, RATE_HZ, RecordingStyle, demonstrate, initial_near_goal, rng};
+use hirl_scene::{EventKind, ExtractParams, Location, Point3, ReadParams, Recording, Scene, Task, WorldState, extract};
+
+fn short(scene: &Scene, task: Task, seed: u64) -> Demonstration {
+    let initial = initial_near_goal(scene, task, 2, &mut rng(seed, 9));
+    demonstrate(scene, task, initial, seed).unwrap()
+}
+
+#[test]
+fn every_task_is_finished_from_its_initial_state() {
+    let scene = Scene::lab();
+    for (i, task) in Task::ALL.iter().enumerate() {
+        let d = short(&scene, *task, 100 + i as u64);
+        let last = d.world_states.last().unwrap().value;
+        assert!(task.goal().is_satisfied(&last), "task {task}: ends in {last}");
+        assert!(!task.goal().is_satisfied(&d.initial));
+        let carries = d
+            .events
+            .iter()
+            .filter(|e| matches!(e.kind, EventKind::Release { .. }))
+            .count();
+        assert_eq!(carries, 2, "task {task}: two carries from two moves away");
+    }
+}
+
+#[test]
+fn the_hip_keeps_clear_of_furniture_and_walls_at_human_speeds() {
+    let scene = Scene::lab();
+    for seed in 0..12u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let hips = &d.motion.person;
+        for (f, h) in hips.iter().enumerate() {
+            // the body's radius less the sway of the hip
+            let clear = scene.person().radius - 0.03;
+            assert!(
+                scene.inside_walls(h.plane(), clear),
+                "seed {seed}, frame {f}: {h:?} in a wall"
+            );
+            for furniture in scene.furniture() {
+                let dist = furniture.footprint().signed_distance(h.plane());
+                assert!(
+                    dist >= clear,
+                    "seed {seed}, frame {f}: {:.3} m from {}",
+                    dist,
+                    furniture.name()
+                );
+            }
+        }
+        // speed over 0.1 s (the hip's sway averaged out)
+        let peak = hips
+            .windows(13)
+            .map(|w| w[0].plane().distance(w[12].plane()) * RATE_HZ / 12.0)
+            .fold(0.0, f64::max);
+        assert!(
+            peak > 0.6 && peak < 1.7,
+            "seed {seed}: peak walking speed {peak:.2} m/s"
+        );
+    }
+}
+
+#[test]
+fn objects_move_only_while_carried_and_the_person_stands_still_to_take_them() {
+    let scene = Scene::lab();
+    for seed in 20..28u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let n = d.n_frames();
+        for o in hirl_scene::Object::ALL {
+            let track = &d.motion.objects[o.index()];
+            let mut carried = vec![false; n];
+            let mut from = None;
+            for e in &d.events {
+                match e.kind {
+                    EventKind::Grasp { object, .. } if object == o => from = Some(e.frame),
+                    EventKind::Release { object, .. } if object == o => {
+                        for c in carried.iter_mut().take(e.frame + 1).skip(from.take().unwrap()) {
+                            *c = true;
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            for f in 1..n {
+                if !carried[f] {
+                    assert_eq!(track[f], track[f - 1], "seed {seed}, {o} moves at frame {f} uncarried");
+                }
+            }
+        }
+        for e in &d.events {
+            if let EventKind::Grasp { .. } | EventKind::Release { .. } = e.kind {
+                let h: &[Point3] = &d.motion.person;
+                let still = (e.frame.saturating_sub(10)..(e.frame + 10).min(n)).all(|f| h[f] == h[e.frame]);
+                assert!(still, "seed {seed}: the person moves around {e:?}");
+                let zone = scene.zone_at(h[e.frame].plane());
+                let surface = match e.kind {
+                    EventKind::Grasp { from, .. } => from,
+                    EventKind::Release { to, .. } => to,
+                    EventKind::Zone { .. } => unreachable!(),
+                };
+                assert_eq!(Some(zone), surface.zone(), "seed {seed}: {e:?} outside its zone");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_demonstration_may_start_with_an_object_in_hand() {
+    // the example state of thesis §4.3.1, the pink plate in hand away from every surface,
+    // with the blue plate on the big shelf (the lab's small shelf takes no plates)
+    let scene = Scene::lab();
+    let initial: WorldState = "0,1,1,2,1,3,1,0,0,1,3".parse().unwrap();
+    let d = demonstrate(&scene, Task::TableForOne, initial, 5).unwrap();
+    assert!(
+        matches!(d.events.iter().find(|e| !matches!(e.kind, EventKind::Zone { .. })).unwrap().kind,
+        EventKind::Release { object, to } if object == hirl_scene::Object::Plate(hirl_scene::Color::Pink) && to.is_shelf())
+    );
+    let csv = d
+        .motive_csv(&scene, &RecordingStyle::plain(&scene, "held"), &NoiseParams::default())
+        .unwrap();
+    let rec = Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).unwrap();
+    let seq = extract(&scene, &rec, &ExtractParams::default()).unwrap();
+    assert_eq!(seq.initial, initial);
+    assert_eq!(
+        seq.initial.location(hirl_scene::Object::Plate(hirl_scene::Color::Pink)),
+        Location::Person
+    );
+    let kinds = |e: &[hirl_scene::Event]| e.iter().map(|e| e.kind).collect::<Vec<_>>();
+    assert_eq!(kinds(&seq.events), kinds(&d.events));
+    assert_eq!(seq.segments[0].from, None, "grasped before the recording began");
+}
+
+#[test]
+fn the_same_seed_gives_the_same_bytes_and_another_seed_differs() {
+    let scene = Scene::lab();
+    let style = RecordingStyle::plain(&scene, "t");
+    let csv = |seed| {
+        short(&scene, Task::TableForTwo, seed)
+            .motive_csv(&scene, &style, &NoiseParams::default())
+            .unwrap()
+    };
+    let a = csv(3);
+    assert_eq!(a, csv(3));
+    assert_ne!(a, csv(4));
+    // the initial state alone does not fix the demonstration
+    let initial = initial_near_goal(&scene, Task::TableForTwo, 2, &mut rng(3, 9));
+    let d1 = demonstrate(&scene, Task::TableForTwo, initial, 1).unwrap();
+    let d2 = demonstrate(&scene, Task::TableForTwo, initial, 2).unwrap();
+    assert_ne!(d1.motion.person, d2.motion.person);
+}
+
+#[test]
+fn bad_parameters_and_initial_states_are_errors() {
+    let scene = Scene::lab();
+    // a plate on the small shelf, which does not accept plates
+    let initial: WorldState = "2,2,2,2,2,1,1,1,1,1,2".parse().unwrap();
+    let e = demonstrate(&scene, Task::TableForOne, initial, 0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plate_blue on the small_shelf"), "{e}");
+    let d = short(&scene, Task::TableForOne, 1);
+    let noise = NoiseParams {
+        dropout_rate: 0.5,
+        ..NoiseParams::default()
+    };
+    let e = d
+        .motive_csv(&scene, &RecordingStyle::plain(&scene, "t"), &noise)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("dropout_rate"), "{e}");
+    let mut style = RecordingStyle::plain(&scene, "t");
+    style.export_every = 0;
+    assert!(d.motive_csv(&scene, &style, &NoiseParams::default()).is_err());
+}

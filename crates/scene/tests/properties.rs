@@ -1,0 +1,142 @@
+//! Invariants of the reader under the flaws of motion capture: a still scene with any
+//! jitter (runs of up to three displaced samples) and dropouts (up to 0.4 s) is read as
+//! still — no grasp, no release, every object on its surface — and a still person as one
+//! zone.
+
+use hirl_scene::recording::{BodyKind, RawTrack, SourceFormat};
+use hirl_scene::{
+    ExtractParams, Location, Object, Point3, RawRecording, ReadParams, Recording, Scene, UpAxis, Zone, extract,
+};
+use proptest::prelude::*;
+
+const FRAMES: usize = 600;
+
+fn rest_positions(scene: &Scene) -> Vec<(Object, Location, Point3)> {
+    // spread over the three surfaces, each at one of its levels
+    Object::ALL
+        .iter()
+        .enumerate()
+        .map(|(i, o)| {
+            let l = match o.kind() {
+                hirl_scene::ObjectKind::Plate => [Location::Table, Location::BigShelf][i % 2],
+                _ => Location::SURFACES[i % 3],
+            };
+            let f = scene.surface(l);
+            let (w, d) = f.footprint().half_extents();
+            let local = hirl_scene::Point::new(-w + 0.15 + 0.07 * (i % 4) as f64, -d + 0.15 + 0.03 * (i % 3) as f64);
+            let p = f.footprint().from_local(local);
+            let level = f.levels()[i % f.levels().len()];
+            (*o, l, Point3::new(p.x, p.y, level))
+        })
+        .collect()
+}
+
+#[derive(Debug, Clone)]
+struct Flaw {
+    body: usize,
+    frame: usize,
+    len: usize,
+    offset: (f64, f64, f64),
+    dropout: bool,
+}
+
+fn flaw() -> impl Strategy<Value = Flaw> {
+    (
+        0usize..11,
+        0usize..FRAMES,
+        1usize..=3,
+        (-0.2f64..0.2, -0.2f64..0.2, -0.1f64..0.1),
+        any::<bool>(),
+        2usize..=48,
+    )
+        .prop_map(|(body, frame, len, offset, dropout, gap)| Flaw {
+            body,
+            frame,
+            len: if dropout { gap } else { len },
+            offset,
+            dropout,
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn a_still_scene_with_jitter_and_dropouts_is_read_as_still(
+        flaws in prop::collection::vec(flaw(), 0..12),
+        zone in 0usize..4,
+        noise_seed in any::<u64>(),
+    ) {
+        let scene = Scene::lab();
+        let zone = Zone::ALL[zone];
+        let person = scene.way_point(zone);
+        let rest = rest_positions(&scene);
+        let mut truth: Vec<Point3> = rest.iter().map(|r| r.2).collect();
+        truth.push(Point3::new(person.x, person.y, 1.0));
+        // 1 mm of deterministic noise
+        let mut x = noise_seed | 1;
+        let mut noise = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.0035
+        };
+        let mut tracks: Vec<Vec<Option<Point3>>> = truth
+            .iter()
+            .map(|p| (0..FRAMES).map(|_| Some(Point3::new(p.x + noise(), p.y + noise(), p.z + noise()))).collect())
+            .collect();
+        for f in &flaws {
+            for k in f.frame..(f.frame + f.len).min(FRAMES) {
+                let s = &mut tracks[f.body][k];
+                *s = if f.dropout {
+                    None
+                } else {
+                    s.map(|p| Point3::new(p.x + f.offset.0, p.y + f.offset.1, p.z + f.offset.2))
+                };
+            }
+        }
+        // a body must be seen at least once
+        for t in tracks.iter_mut() {
+            if t.iter().all(Option::is_none) {
+                t[0] = Some(Point3::new(0.0, 0.0, 0.0));
+            }
+        }
+        let names: Vec<String> = scene
+            .objects()
+            .iter()
+            .map(|o| o.body().to_owned())
+            .chain(std::iter::once("Hip".to_owned()))
+            .collect();
+        let raw = RawRecording {
+            format: SourceFormat::MotiveCsv { version: "1.23".into(), rotation: "Quaternion".into() },
+            take: None,
+            rate_hz: 120.0,
+            up: UpAxis::Y,
+            times: (0..FRAMES).map(|f| f as f64 / 120.0).collect(),
+            tracks: names
+                .iter()
+                .zip(&tracks)
+                .enumerate()
+                .map(|(i, (name, t))| RawTrack {
+                    name: name.clone(),
+                    kind: BodyKind::RigidBody,
+                    column: 3 + 8 * i,
+                    positions: t
+                        .iter()
+                        .map(|p| p.map(|p| scene.capture().from_scene(p, UpAxis::Y)))
+                        .collect(),
+                })
+                .collect(),
+            warnings: Vec::new(),
+        };
+        // an all-missing body was given one sample at the origin: skip those cases
+        prop_assume!(tracks.iter().all(|t| t.iter().flatten().all(|p| p.z > 0.1)));
+        let rec = Recording::from_raw(&scene, raw, &ReadParams::default()).unwrap();
+        let seq = extract(&scene, &rec, &ExtractParams::default()).unwrap();
+        prop_assert!(seq.events.is_empty(), "{:?}", seq.events);
+        prop_assert_eq!(seq.initial.zone(), zone);
+        for (o, l, _) in &rest {
+            prop_assert_eq!(seq.initial.location(*o), *l);
+        }
+    }
+}

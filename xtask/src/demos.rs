@@ -281,3 +281,56 @@ fn fixtures(scene: &Scene) -> Result<()> {
 fn write(dir: &Path, name: &str, text: &str) -> Result<()> {
     write_atomic(&dir.join(name), text.as_bytes())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeSet;
+
+    #[test]
+    fn the_default_dataset_has_21_recordings_of_task_1_and_5_of_each_other_task() {
+        let scene = Scene::lab();
+        let planned = plan(&scene, 7, 21, 5).unwrap();
+        assert_eq!(planned.len(), 21 + 15 * 5);
+        for task in Task::ALL {
+            let n = planned.iter().filter(|p| p.task == task).count();
+            assert_eq!(n, if task == Task::TableForOne { 21 } else { 5 }, "task {task}");
+        }
+        let files: BTreeSet<&str> = planned.iter().map(|p| p.file.as_str()).collect();
+        let seeds: BTreeSet<u64> = planned.iter().map(|p| p.seed).collect();
+        assert_eq!((files.len(), seeds.len()), (planned.len(), planned.len()));
+        for (p, text) in planned.iter().zip(THESIS_INITIAL_STATES) {
+            assert_eq!((p.task, p.initial.to_string()), (Task::TableForOne, text.to_owned()));
+        }
+        for p in &planned {
+            assert!(
+                !p.task.goal().is_satisfied(&p.initial),
+                "{}: starts at its goal",
+                p.file
+            );
+        }
+        let again = plan(&scene, 7, 21, 5).unwrap();
+        let key = |v: &[Planned]| {
+            v.iter()
+                .map(|p| (p.file.clone(), p.seed, p.initial))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(key(&planned), key(&again));
+        assert_ne!(key(&planned), key(&plan(&scene, 8, 21, 5).unwrap()));
+    }
+
+    #[test]
+    fn a_planned_recording_is_read_back_exactly() {
+        let scene = Scene::lab();
+        let planned = plan(&scene, 3, 1, 5).unwrap();
+        // the shortest task of the plan keeps the test quick
+        let p = planned.iter().find(|p| p.task.number() == 6).unwrap();
+        let (demo, _, csv, check) = record(&scene, p).unwrap();
+        assert!(csv.starts_with("Format Version,"));
+        assert!(
+            check.error.is_none() && check.events_equal && check.states_equal,
+            "{check:?}"
+        );
+        assert!(demo.n_frames() > 0);
+    }
+}

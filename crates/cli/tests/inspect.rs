@@ -120,6 +120,33 @@ fn inspect_errors_are_one_line_with_status_2() {
         &["inspect", s(&renamed)],
         &["renamed.csv", "unknown rigid body \"vase\""],
     );
+    // a data row edited: frame 40 (the 41st data row, after the 7 header lines)
+    let edit_row = |edit: &dyn Fn(&mut Vec<String>)| -> String {
+        String::from_utf8(text.clone())
+            .unwrap()
+            .lines()
+            .enumerate()
+            .map(|(i, l)| {
+                if i == 7 + 40 {
+                    let mut cells: Vec<String> = l.split(',').map(str::to_owned).collect();
+                    edit(&mut cells);
+                    cells.join(",")
+                } else {
+                    l.to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    };
+    // the Y position of cup_green (the fourth body: its position columns are 2 + 8·3 + 4..7)
+    let nan = scratch("nan.csv", edit_row(&|c| c[2 + 8 * 3 + 5] = "NaN".into()).as_bytes());
+    check_error(
+        &["inspect", s(&nan)],
+        &["nan.csv", "frame 40", "cup_green", "not finite"],
+    );
+    let back = scratch("back.csv", edit_row(&|c| c[1] = "0.000000".into()).as_bytes());
+    check_error(&["inspect", s(&back)], &["back.csv", "frame 40", "time goes backwards"]);
     let bad_c3d = {
         let mut b = std::fs::read(fixtures().join("recordings/task1_short.c3d")).unwrap();
         b.truncate(3000);

@@ -372,21 +372,29 @@ fn bad_recordings_are_clear_errors() {
         edit(&mut t);
         motive(&scene, &t, &MOTIVE2)
     };
-    // two objects in hand: the blue plate (on the big shelf) is lifted too and carried
-    check(
-        &with(&|t| {
-            let rest = t.objects[4][0].unwrap();
-            let hand = |f: usize| t.person[f].map(|p| Point3::new(p.x + 0.2, p.y - 0.2, 0.85)).unwrap();
-            for f in 130..FRAMES {
-                t.objects[4][f] = Some(if f < 160 {
-                    lerp(rest, hand(160), (f - 130) as f64 / 30.0)
-                } else {
-                    hand(f)
-                });
-            }
-        }),
-        &["cup_blue and plate_blue are both held", "frame 1"],
-    );
+    // two objects in hand: the blue plate (on the big shelf) is lifted too and carried,
+    // found at its lift (frames 130-160; the running mean of 9 frames starts a motion up
+    // to 4 frames early)
+    let two = with(&|t| {
+        let rest = t.objects[4][0].unwrap();
+        let hand = |f: usize| t.person[f].map(|p| Point3::new(p.x + 0.2, p.y - 0.2, 0.85)).unwrap();
+        for f in 130..FRAMES {
+            t.objects[4][f] = Some(if f < 160 {
+                lerp(rest, hand(160), (f - 130) as f64 / 30.0)
+            } else {
+                hand(f)
+            });
+        }
+    });
+    let e = read(&scene, &two).map(|_| ()).unwrap_err().to_string();
+    assert!(e.contains("cup_blue and plate_blue are both held"), "{e}");
+    let frame: usize = e
+        .split("frame ")
+        .nth(1)
+        .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no frame in: {e}"));
+    assert!((126..=160).contains(&frame), "{e}");
     // the jug jumps a metre and stays
     check(
         &with(&|t| {

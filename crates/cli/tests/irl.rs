@@ -106,14 +106,14 @@ fn irl_bad_inputs_give_one_error_line_and_status_2() {
         &["irl", "--problem", path_str(&missing)],
         &["missing.json", "missing field"],
     );
-    let next = scratch("next.json", &SMALL.replace("[2, 0]", "[9, 0]"));
+    let next = scratch("next.json", SMALL.replace("[2, 0]", "[9, 0]"));
     check_error(
         &["irl", "--problem", path_str(&next)],
         &["next.json", "field next_state, entry 1", "state 9"],
     );
-    let goal = scratch("goal.json", &SMALL.replace("\"goal\": 3", "\"goal\": 1"));
+    let goal = scratch("goal.json", SMALL.replace("\"goal\": 3", "\"goal\": 1"));
     check_error(&["irl", "--problem", path_str(&goal)], &["goal 1 is not absorbing"]);
-    let impossible = scratch("impossible.json", &SMALL.replace("[[0, 1, 2, 3]]", "[[0, 2, 3]]"));
+    let impossible = scratch("impossible.json", SMALL.replace("[[0, 1, 2, 3]]", "[[0, 2, 3]]"));
     check_error(
         &["irl", "--problem", path_str(&impossible)],
         &[
@@ -122,9 +122,9 @@ fn irl_bad_inputs_give_one_error_line_and_status_2() {
             "from state 0 to state 2",
         ],
     );
-    let long = scratch("long.json", &SMALL.replace("\"horizon\": 5", "\"horizon\": 2"));
+    let long = scratch("long.json", SMALL.replace("\"horizon\": 5", "\"horizon\": 2"));
     check_error(&["irl", "--problem", path_str(&long)], &["3 transitions", "horizon 2"]);
-    let short = scratch("short.json", &SMALL.replace("[[0, 1, 2, 3]]", "[[0, 1]]"));
+    let short = scratch("short.json", SMALL.replace("[[0, 1, 2, 3]]", "[[0, 1]]"));
     check_error(
         &["irl", "--problem", path_str(&short)],
         &["state 1, which is not absorbing"],

@@ -6,6 +6,7 @@
 
 mod four_rooms;
 mod maxent_recovery;
+mod scene;
 mod subgoal_common;
 mod three_rooms;
 mod two_rooms;
@@ -82,6 +83,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "maxent-recovery",
         about: "MaxEnt IRL recovers known grid rewards: EVD, policy agreement, visitation gap vs demonstrations",
         run: maxent_recovery::run,
+    },
+    Experiment {
+        name: "scene",
+        about: "the table-setting world: room, zones, feature maps, recorded paths, demonstrator round trip",
+        run: scene::run,
     },
 ];
 

@@ -44,10 +44,11 @@ pub fn scratch_dir() -> PathBuf {
     dir
 }
 
-/// A scratch file holding `text`, unique to this test binary and process.
-pub fn scratch(name: &str, text: &str) -> PathBuf {
+/// A scratch file holding `contents` (text or bytes), unique to this test binary and
+/// process.
+pub fn scratch(name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
     let path = scratch_dir().join(name);
-    std::fs::write(&path, text).unwrap();
+    std::fs::write(&path, contents).unwrap();
     path
 }
 

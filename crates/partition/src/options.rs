@@ -26,7 +26,7 @@ use crate::dynamics::{ChoiceModel, Dynamics};
 use crate::error::{PartitionError, Result, check_positive, check_range};
 use crate::graph::Backward;
 use hirl_mdp::{
-    ActionId, DeterministicPolicy, MarkovOption, Mdp, ModelMethod, OptionId, OptionModel, StateId, StateSet,
+    ActionId, DeterministicPolicy, MarkovOption, Mdp, ModelMethod, OptionId, OptionModel, Policy, StateId, StateSet,
     Transition, ValueIteration,
 };
 
@@ -319,12 +319,17 @@ impl OptionSet {
     /// policies, initiation sets and terminations are kept and checked against `mdp`,
     /// and the models are recomputed. States that are terminal in `mdp` (a new goal, for
     /// example) leave the initiation sets and the targets: nothing starts or stops there
-    /// but the episode.
+    /// but the episode. States from which the kept policy can never stop in `mdp` (its
+    /// subgoal has become unreachable: a pick-up it relied on fails elsewhere, say) leave
+    /// the initiation set too, and the option stops on entering them (`β = 1`), as
+    /// [`OptionSet::to_subgoals`] makes options give up where their subgoal is out of
+    /// reach; otherwise the option would run forever from there.
     ///
     /// # Errors
     /// [`PartitionError::StateCount`]; an option invalid on `mdp` (its policy takes an
     /// unavailable action there, or its initiation set holds only terminal states of
-    /// `mdp`), wrapped in [`PartitionError::InOption`].
+    /// `mdp` or only states from which it cannot stop), wrapped in
+    /// [`PartitionError::InOption`].
     pub fn for_model<M: Mdp + ?Sized>(&self, mdp: &M) -> Result<Self> {
         let mut set = Self::empty(self.gamma, self.method)?;
         let n = mdp.n_states();
@@ -343,13 +348,35 @@ impl OptionSet {
                         .collect(),
                 )
             };
-            let termination = StateId::all(n).map(|x| o.beta(x)).collect();
+            let termination: Vec<f64> = StateId::all(n).map(|x| o.beta(x)).collect();
             let wrap = |e: PartitionError| PartitionError::InOption {
                 option: OptionId::new(i),
                 source: Box::new(e),
             };
-            let again = MarkovOption::new(mdp, live(o.initiation()), o.policy().clone(), termination)
+            let mut again = MarkovOption::new(mdp, live(o.initiation()), o.policy().clone(), termination.clone())
                 .map_err(|e| wrap(e.into()))?;
+            // where the kept policy can no longer stop in `mdp` (its subgoal has become
+            // unreachable), the option would run forever: it does not start there, and
+            // it gives up on entering such a state
+            let stops = can_stop(mdp, &again);
+            if again.initiation().iter().any(|s| !stops.contains(s)) {
+                let initiation = StateSet::from_mask(
+                    StateId::all(n)
+                        .map(|x| again.can_start(x) && stops.contains(x))
+                        .collect(),
+                );
+                let termination = StateId::all(n)
+                    .map(|x| {
+                        if again.domain().contains(x) && !stops.contains(x) {
+                            1.0
+                        } else {
+                            termination[x.index()]
+                        }
+                    })
+                    .collect();
+                again =
+                    MarkovOption::new(mdp, initiation, o.policy().clone(), termination).map_err(|e| wrap(e.into()))?;
+            }
             set.push(mdp, again, live(&self.targets[i]), self.subgoals[i])
                 .map_err(wrap)?;
         }
@@ -428,10 +455,52 @@ impl OptionSet {
     }
 }
 
+/// The states of `option`'s domain from which, following its policy in `mdp`, it stops
+/// with positive probability: some path of the policy's transitions ends the episode,
+/// enters a terminal state or enters a state with `β > 0`.
+fn can_stop<M: Mdp + ?Sized>(mdp: &M, option: &MarkovOption) -> StateSet {
+    let n = mdp.n_states();
+    let mut set = StateSet::empty(n);
+    let mut stack: Vec<StateId> = Vec::new();
+    // (next, state) edges that continue the option
+    let mut edges: Vec<(u32, u32)> = Vec::new();
+    for s in option.domain().iter() {
+        let mut stops = false;
+        option.policy().for_each_action(s, |a, p| {
+            if p <= 0.0 {
+                return;
+            }
+            for t in mdp.transitions(s, a) {
+                if t.prob <= 0.0 {
+                    continue;
+                }
+                if t.done || mdp.is_terminal(t.next) || option.beta(t.next) > 0.0 {
+                    stops = true;
+                } else if t.next != s {
+                    edges.push((t.next.0, s.0));
+                }
+            }
+        });
+        if stops && set.insert(s) {
+            stack.push(s);
+        }
+    }
+    edges.sort_unstable();
+    while let Some(x) = stack.pop() {
+        let lo = edges.partition_point(|e| e.0 < x.0);
+        for &(_, p) in edges[lo..].iter().take_while(|e| e.0 == x.0) {
+            if set.insert(StateId(p)) {
+                stack.push(StateId(p));
+            }
+        }
+    }
+    set
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hirl_mdp::{FiniteMdp, Policy};
+    use hirl_mdp::FiniteMdp;
 
     /// 0 - 1 - 2 - 3 corridor, 4 is a dead end reachable from 0 that cannot come back.
     fn corridor() -> FiniteMdp {
@@ -487,6 +556,38 @@ mod tests {
             OptionSet::to_subgoals(&m, &StateSet::empty(3), &SubgoalOptions::new(1.0)),
             Err(PartitionError::InvalidParameter { name: "gamma", .. })
         ));
+    }
+
+    #[test]
+    fn carried_option_that_can_no_longer_reach_its_subgoal_does_not_run_forever() {
+        // learned on the corridor 0 - 1 - 2 - 3 (subgoal 3); in the new task the move
+        // right from 1 stays in 1, so the kept policy can never leave 0 or 1 towards 3
+        let m = corridor();
+        let g = StateSet::from_states(5, [StateId(3)]).unwrap();
+        let set = OptionSet::to_subgoals(&m, &g, &SubgoalOptions::new(0.9)).unwrap();
+        let mut b = FiniteMdp::builder(5, 3);
+        for s in 0..4usize {
+            let right = if s == 1 { 1 } else { (s + 1).min(3) };
+            b.transition(s, 0, right, 1.0, -1.0);
+            b.transition(s, 1, s.saturating_sub(1), 1.0, -1.0);
+        }
+        b.transition(0, 2, 4, 1.0, 0.0).transition(4, 0, 4, 1.0, 0.0);
+        let blocked = b.build().unwrap();
+        let moved = set.for_model(&blocked).unwrap();
+        let o = &moved.options()[0];
+        let init: Vec<StateId> = o.initiation().iter().collect();
+        assert_eq!(init, vec![StateId(2)]);
+        assert_eq!(o.beta(StateId(1)), 1.0);
+        // from every state it can start, it stops with probability one
+        let model = &moved.models()[0];
+        for s in o.initiation().iter() {
+            let mass: f64 = model.transitions(s).iter().map(|e| e.1).sum();
+            assert!(mass > 0.0, "option runs forever from {s:?}");
+        }
+        // and it still ends where it used to when nothing changed
+        let same = set.for_model(&m).unwrap();
+        assert_eq!(same.options()[0].initiation(), set.options()[0].initiation());
+        assert_eq!(same.models()[0], set.models()[0]);
     }
 
     #[test]

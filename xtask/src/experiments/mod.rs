@@ -7,6 +7,7 @@
 mod four_rooms;
 mod subgoal_common;
 mod three_rooms;
+mod three_rooms_transfer;
 mod two_rooms;
 
 use crate::util::{write_atomic, write_json};
@@ -76,6 +77,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "four-rooms",
         about: "subgoals of the four-rooms world over several start/goal pairs, beside betweenness",
         run: four_rooms::run,
+    },
+    Experiment {
+        name: "three-rooms-transfer",
+        about: "subgoal paper §IV–VI: options and partitions from the first task, learning 20 new tasks",
+        run: three_rooms_transfer::run,
     },
 ];
 

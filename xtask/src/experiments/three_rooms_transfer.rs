@@ -1,0 +1,1159 @@
+//! `three-rooms-transfer`: options and partitions from the first task of the stairway
+//! world, then new tasks learned three ways (sections IV–VI of the subgoal paper).
+//!
+//! The first task (the marks of `three_rooms.ron`) is learned by Q-learning as in the
+//! `three-rooms` experiment; subgoals are discovered on its greedy policy by Monte Carlo
+//! sampling; one option per subgoal is learned off-line; phase 1 of the partitioning
+//! runs on the first task. Then new tasks (object and drop cells drawn at random, same
+//! start) are learned by (a) flat Q-learning, (b) SMDP Q-learning with the options added
+//! to the primitive actions, and (c) the learner on the partition space with refinement
+//! of `hirl-partition`. Every learner counts the primitive steps it takes, option steps
+//! included; work done on the model (options, their models, the partitions, the
+//! refinement's splits, the evaluation of greedy policies for the curves) takes no steps.
+//!
+//! "Near-optimal" is measured from the worst value a policy can have (−1 per step
+//! forever, `V_min = −1/(1−γ)`): the greedy policy is near-optimal once
+//! `V − V_min ≥ (1 − 0.05)(V* − V_min)` at the start. A plain `|V − V*| ≤ 0.05 |V*|` is
+//! meaningless here, because `V*` at the start is close to 0 for tasks whose object and
+//! drop cells are near the start.
+
+use super::Context;
+use super::subgoal_common::{Learning, domain, learn, num, quantile};
+use crate::plot::{self, LineChart, Series};
+use anyhow::{Result, bail};
+use hirl_gridworld::{Cell, GridState, GridWorld, Task};
+use hirl_mdp::{
+    Choice, LearningRate, Mdp, OptionId, QLearner, QLearning, Smdp, SmdpQLearner, StateId, StateSet, ValueIteration,
+    rng_stream,
+};
+use hirl_partition::{
+    CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner, PartitionLearning, Phase1,
+    SubgoalOptions, choice_indices, expected_value, reward_refinement,
+};
+use hirl_subgoals::{SubgoalDiscovery, SubgoalParams};
+use rand::RngExt;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// The three learners, in the order they are reported.
+const LEARNERS: [&str; 3] = ["flat", "options", "partition"];
+
+/// Everything the experiment does, resolved (written to `config.json`).
+#[derive(Debug, Clone, Serialize)]
+pub(crate) struct Settings {
+    /// The seed of every random choice.
+    seed: u64,
+    /// Discount of the new tasks, the options and the partitions.
+    gamma: f64,
+    /// Q-learning of the first task (as in `three-rooms`, stream 0).
+    first_task: Learning,
+    /// ρ = mean + `spread` standard deviations of the exhaustive ratios.
+    spread: f64,
+    /// Monte Carlo paths of the subgoal discovery (stream 1).
+    mc_samples: usize,
+    /// New tasks (object and drop cells drawn from stream 2).
+    tasks: usize,
+    /// Learning seeds per task.
+    seeds: usize,
+    /// Episodes per learning run.
+    episodes: usize,
+    /// Shared by the three learners.
+    learner: LearnerSettings,
+    /// Of the partition learner and the partitions.
+    partition: PartitionSettings,
+    /// "near-optimal": within this fraction of `V* − V_min` of the optimal value.
+    near_optimal_fraction: f64,
+    /// The greedy policy is evaluated after every `eval_every`-th episode (and the last).
+    eval_every: usize,
+    /// Tolerance of the policy evaluations behind the learning curves.
+    evaluation_tolerance: f64,
+    /// Episodes averaged per point of the return figure.
+    smoothing: usize,
+    /// How learning runs get their random numbers.
+    rng_streams: &'static str,
+}
+
+/// Exploration and step sizes, the same for the three learners.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub(crate) struct LearnerSettings {
+    learning_rate: f64,
+    exploration: f64,
+    initial_q: f64,
+    max_steps: usize,
+}
+
+/// The partitions (δ of eq. 8, ε of eq. 9) and the refinement of the partition learner.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub(crate) struct PartitionSettings {
+    delta: f64,
+    epsilon: f64,
+    epsilon_p: f64,
+    min_visits: u32,
+    warmup: usize,
+    explore: Exploration,
+    disagreement: Disagreement,
+}
+
+impl Settings {
+    /// The reported configuration.
+    pub(crate) fn full(seed: u64) -> Self {
+        Self {
+            seed,
+            gamma: 0.99,
+            first_task: Learning {
+                gamma: 0.99,
+                learning_rate: 0.05,
+                exploration: 0.1,
+                episodes: 100_000,
+                max_steps: 2000,
+                exploring_starts: true,
+            },
+            spread: 2.0,
+            mc_samples: 1000,
+            tasks: 20,
+            seeds: 10,
+            episodes: 10_000,
+            learner: LearnerSettings {
+                learning_rate: 0.1,
+                exploration: 0.1,
+                initial_q: 0.0,
+                max_steps: 2000,
+            },
+            partition: PartitionSettings {
+                delta: 0.4,
+                epsilon: 3.0,
+                epsilon_p: 0.03,
+                min_visits: 10,
+                warmup: 1,
+                explore: Exploration::Uniform,
+                disagreement: Disagreement::SameState,
+            },
+            near_optimal_fraction: 0.05,
+            eval_every: 10,
+            evaluation_tolerance: 1e-3,
+            smoothing: 50,
+            rng_streams: "first task 0, subgoal sampling 1, task cells 2, run (task t, seed k, learner l) \
+                          10000 + 3 (t · seeds + k) + l",
+        }
+    }
+}
+
+/// The first task's results that the new tasks build on.
+struct Prepared {
+    world: GridWorld,
+    options: OptionSet,
+    phase1: CanonicalPartition,
+    d1: Dynamics,
+}
+
+/// What the first task cost and produced (reported).
+#[derive(Debug, Clone, Serialize)]
+struct FirstTask {
+    q_learning_steps: u64,
+    policy_value_start: f64,
+    optimal_value_start: f64,
+    rho: f64,
+    subgoals_exhaustive: usize,
+    subgoals_mc: usize,
+    mc_equals_exhaustive: bool,
+    mc_paths: usize,
+    subgoals: Vec<SubgoalRow>,
+    options: usize,
+    phase1_blocks: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct SubgoalRow {
+    state: StateId,
+    place: String,
+    arm_open: bool,
+    holding: bool,
+    ratio: f64,
+    initiation_first_task: usize,
+}
+
+/// One new task, ready to learn.
+struct NewTask {
+    spec: TaskSpec,
+    model: GridWorld,
+    options: OptionSet,
+    partition: hirl_mdp::Partition,
+    v_star: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct TaskSpec {
+    index: usize,
+    object: Cell,
+    drop: Cell,
+    optimal_value_start: f64,
+    /// Whether the options' transitions were those of the first task (phase 1 reused).
+    phase1_reused: bool,
+    phase1_blocks: usize,
+    /// Blocks after phase 2 for the task's rewards (the partition learner's start).
+    initial_blocks: usize,
+    /// States that left the options' initiation sets in this task, summed over options.
+    options_dropped_starts: usize,
+}
+
+/// One learning run.
+#[derive(Debug, Clone, Serialize)]
+struct RunResult {
+    task: usize,
+    seed: usize,
+    learner: &'static str,
+    steps_to_near_optimal: Option<u64>,
+    total_steps: u64,
+    final_value_start: f64,
+    #[serde(skip)]
+    returns: Vec<f64>,
+    /// `(primitive steps so far, V^greedy(start))` at each evaluation.
+    #[serde(skip)]
+    curve: Vec<(u64, f64)>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    partition: Option<PartitionReport>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct PartitionReport {
+    initial_blocks: usize,
+    final_blocks: usize,
+    refinements: usize,
+    unresolved: u64,
+    policy_loss: f64,
+    theorem2_loss: f64,
+    theorem2_bound: f64,
+    theorem2_epsilon_p: f64,
+    theorem2_within_bound: bool,
+    blocks_without_common_optimum: usize,
+    refinement_threshold: f64,
+    theorem3_holds: bool,
+    theorem3_min_reach: f64,
+}
+
+/// The lowest value any policy can have: −1 per step forever.
+fn worst_value(gamma: f64) -> f64 {
+    -1.0 / (1.0 - gamma)
+}
+
+/// The first step count at which the greedy policy's value is within `fraction` of the
+/// optimal value, measured from the worst value: `V − V_min ≥ (1 − fraction)(V* − V_min)`.
+fn near_optimal(curve: &[(u64, f64)], v_star: f64, v_min: f64, fraction: f64) -> Option<u64> {
+    let floor = v_star - fraction * (v_star - v_min);
+    curve.iter().find(|&&(_, v)| v >= floor).map(|&(k, _)| k)
+}
+
+/// Options to `subgoals` and the phase-1 partition of the first task.
+fn build(world: GridWorld, subgoals: &StateSet, settings: &Settings) -> Result<Prepared> {
+    let options = OptionSet::to_subgoals(&world, subgoals, &SubgoalOptions::new(settings.gamma))?;
+    let d1 = options.dynamics(&world, false)?;
+    let ids: Vec<usize> = (0..options.len()).collect();
+    let phase1 = Phase1::new(settings.partition.delta)?.combine(&d1, &ids)?;
+    Ok(Prepared {
+        world,
+        options,
+        phase1,
+        d1,
+    })
+}
+
+fn prepare(settings: &Settings) -> Result<(Prepared, FirstTask)> {
+    let seed = settings.seed;
+    let world = domain("three_rooms.ron")?;
+    let learned = learn(&world, &settings.first_task, seed, 0)?;
+    let discovery = SubgoalDiscovery::new(&world, &learned.policy, SubgoalParams::new(settings.spread))?;
+    let exhaustive = discovery.exhaustive()?;
+    let rho = exhaustive.spread_threshold(settings.spread);
+    let exhaustive = exhaustive.with_rho(rho)?;
+    let mc = discovery
+        .monte_carlo(settings.mc_samples, &mut rng_stream(seed, 1))?
+        .with_rho(rho)?;
+    if mc.subgoals.is_empty() {
+        bail!("no subgoals found on the first task's policy");
+    }
+    let p = build(world, &mc.subgoals, settings)?;
+    let subgoals = mc
+        .subgoals
+        .iter()
+        .zip(p.options.options())
+        .map(|(s, o)| {
+            let (place, arm_open, holding) = match p.world.state(s) {
+                Some(GridState::At { place, hand }) => {
+                    (place.to_string(), hand.arm == hirl_gridworld::Arm::Open, hand.holding)
+                }
+                _ => ("delivered".into(), false, false),
+            };
+            SubgoalRow {
+                state: s,
+                place,
+                arm_open,
+                holding,
+                ratio: mc.ratio(s).unwrap_or(0.0),
+                initiation_first_task: o.initiation().len(),
+            }
+        })
+        .collect();
+    let first = FirstTask {
+        q_learning_steps: learned.total_steps,
+        policy_value_start: learned.value_start,
+        optimal_value_start: learned.optimal_value_start,
+        rho,
+        subgoals_exhaustive: exhaustive.subgoals.len(),
+        subgoals_mc: mc.subgoals.len(),
+        mc_equals_exhaustive: mc.subgoals == exhaustive.subgoals,
+        mc_paths: mc.samples,
+        subgoals,
+        options: p.options.len(),
+        phase1_blocks: p.phase1.n_blocks(),
+    };
+    Ok((p, first))
+}
+
+/// The free cells of the layout (stairway steps excluded), in place order.
+fn free_cells(world: &GridWorld) -> Vec<Cell> {
+    (0..world.layout().n_places())
+        .filter_map(|p| world.layout().place(p).and_then(|p| p.cell()))
+        .collect()
+}
+
+/// `n` tasks with object and drop cells drawn uniformly (distinct) from `stream`.
+fn draw_tasks(world: &GridWorld, n: usize, seed: u64, stream: u64) -> Vec<(Cell, Cell)> {
+    let free = free_cells(world);
+    let mut rng = rng_stream(seed, stream);
+    (0..n)
+        .map(|_| {
+            let object = free[rng.random_range(0..free.len())];
+            let mut drop = free[rng.random_range(0..free.len())];
+            while drop == object {
+                drop = free[rng.random_range(0..free.len())];
+            }
+            (object, drop)
+        })
+        .collect()
+}
+
+fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop: Cell) -> Result<NewTask> {
+    let start = p.world.task().start();
+    let model = p.world.with_task(Task::PickAndDrop { start, object, drop })?;
+    let options = p.options.for_model(&model)?;
+    let dropped: usize = p
+        .options
+        .options()
+        .iter()
+        .zip(options.options())
+        .map(|(a, b)| a.initiation().len() - b.initiation().len())
+        .sum();
+    let d = options.dynamics(&model, false)?;
+    let ids: Vec<usize> = (0..options.len()).collect();
+    let delta = settings.partition.delta;
+    let reused = p.d1.same_transitions(&d, &ids)?;
+    let p1 = if reused {
+        p.phase1.clone()
+    } else {
+        Phase1::new(delta)?.combine(&d, &ids)?
+    };
+    let refined = reward_refinement(&d, &ids, &p1, settings.partition.epsilon, delta)?;
+    let v_star = ValueIteration::new(settings.gamma).epsilon(1e-10).solve(&model)?.values;
+    let spec = TaskSpec {
+        index,
+        object,
+        drop,
+        optimal_value_start: expected_value(&v_star, &model.initial_distribution()),
+        phase1_reused: reused,
+        phase1_blocks: p1.n_blocks(),
+        initial_blocks: refined.n_blocks(),
+        options_dropped_starts: dropped,
+    };
+    Ok(NewTask {
+        spec,
+        model,
+        options,
+        partition: refined.into_partition(),
+        v_star,
+    })
+}
+
+fn q_params(settings: &Settings) -> QLearning {
+    QLearning {
+        gamma: settings.gamma,
+        learning_rate: LearningRate::Constant(settings.learner.learning_rate),
+        exploration: settings.learner.exploration,
+        max_steps: settings.learner.max_steps,
+        initial_q: settings.learner.initial_q,
+    }
+}
+
+/// `V^π(start)` of policies over choices, for learning curves: the value depends only on
+/// the decision states reachable from the start under `π` (through the rows of the chosen
+/// choices), so only those are evaluated — Gauss–Seidel sweeps, warm-started from the
+/// previous policy's values — and a policy equal to the previous one on that set has the
+/// previous value without any sweep.
+struct StartValue<'a> {
+    dynamics: &'a Dynamics,
+    start: Vec<(StateId, f64)>,
+    tolerance: f64,
+    values: Vec<f64>,
+    policy: Vec<Option<usize>>,
+    value: Option<f64>,
+    seen: Vec<bool>,
+    order: Vec<StateId>,
+}
+
+impl<'a> StartValue<'a> {
+    fn new(dynamics: &'a Dynamics, start: Vec<(StateId, f64)>, tolerance: f64) -> Self {
+        let n = dynamics.n_states();
+        Self {
+            dynamics,
+            start,
+            tolerance,
+            values: vec![0.0; n],
+            policy: vec![None; n],
+            value: None,
+            seen: vec![false; n],
+            order: Vec::new(),
+        }
+    }
+
+    /// `Σ_s d₀(s) V^π(s)` for `policy` (indices of the dynamics' choices).
+    fn evaluate(&mut self, policy: &[Option<usize>]) -> Result<f64> {
+        let terminal = self.dynamics.terminal();
+        for &s in &self.order {
+            self.seen[s.index()] = false;
+        }
+        self.order.clear();
+        for &(s, _) in &self.start {
+            if !terminal.contains(s) && !self.seen[s.index()] {
+                self.seen[s.index()] = true;
+                self.order.push(s);
+            }
+        }
+        let mut i = 0;
+        while i < self.order.len() {
+            let s = self.order[i];
+            i += 1;
+            let Some(c) = policy[s.index()] else {
+                bail!("no choice in the reachable state {s}");
+            };
+            let m = self.dynamics.choice(c);
+            if !m.available().contains(s) {
+                bail!("choice {c} cannot start in {s}");
+            }
+            for &(x, _) in m.row(s) {
+                if !terminal.contains(x) && !self.seen[x.index()] {
+                    self.seen[x.index()] = true;
+                    self.order.push(x);
+                }
+            }
+        }
+        let unchanged = self.order.iter().all(|s| policy[s.index()] == self.policy[s.index()]);
+        if let (true, Some(v)) = (unchanged, self.value) {
+            return Ok(v);
+        }
+        // far states first: values flow back towards the start
+        let mut sweeps = 0usize;
+        loop {
+            let mut residual = 0.0f64;
+            for &s in self.order.iter().rev() {
+                let c = policy[s.index()].unwrap_or_default();
+                let v = self.dynamics.choice(c).backup(s, &self.values);
+                residual = residual.max((v - self.values[s.index()]).abs());
+                self.values[s.index()] = v;
+            }
+            sweeps += 1;
+            if residual <= self.tolerance {
+                break;
+            }
+            if sweeps >= 1_000_000 {
+                bail!("policy evaluation did not converge (residual {residual})");
+            }
+        }
+        for &s in &self.order {
+            self.policy[s.index()] = policy[s.index()];
+        }
+        let v = expected_value(&self.values, &self.start);
+        self.value = Some(v);
+        Ok(v)
+    }
+}
+
+/// The learning curve bookkeeping shared by the three learners.
+struct Tracker<'a> {
+    eval: StartValue<'a>,
+    every: usize,
+    episodes: usize,
+    returns: Vec<f64>,
+    curve: Vec<(u64, f64)>,
+}
+
+impl<'a> Tracker<'a> {
+    fn new(dynamics: &'a Dynamics, model: &GridWorld, settings: &Settings) -> Self {
+        Self {
+            eval: StartValue::new(dynamics, model.initial_distribution(), settings.evaluation_tolerance),
+            every: settings.eval_every.max(1),
+            episodes: settings.episodes,
+            returns: Vec::with_capacity(settings.episodes),
+            curve: Vec::new(),
+        }
+    }
+
+    /// Records an episode's return and, every `eval_every` episodes, the value of the
+    /// greedy policy (`policy` gives it as indices of the dynamics' choices).
+    fn record(
+        &mut self,
+        total_reward: f64,
+        steps: u64,
+        policy: impl FnOnce() -> Result<Vec<Option<usize>>>,
+    ) -> Result<()> {
+        self.returns.push(total_reward);
+        let e = self.returns.len();
+        if e.is_multiple_of(self.every) || e == self.episodes {
+            let v = self.eval.evaluate(&policy()?)?;
+            self.curve.push((steps, v));
+        }
+        Ok(())
+    }
+
+    fn finish(self, t: &NewTask, settings: &Settings, seed: usize, learner: &'static str, total: u64) -> RunResult {
+        RunResult {
+            task: t.spec.index,
+            seed,
+            learner,
+            steps_to_near_optimal: near_optimal(
+                &self.curve,
+                t.spec.optimal_value_start,
+                worst_value(settings.gamma),
+                settings.near_optimal_fraction,
+            ),
+            total_steps: total,
+            final_value_start: self.curve.last().map_or(f64::NAN, |c| c.1),
+            returns: self.returns,
+            curve: self.curve,
+            partition: None,
+        }
+    }
+}
+
+/// The stream of learning run `seed` of `learner` on task `task`: its own for every run.
+fn run_stream(settings: &Settings, task: usize, seed: usize, learner: usize) -> u64 {
+    10_000 + 3 * (task * settings.seeds + seed) as u64 + learner as u64
+}
+
+fn run_flat(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResult> {
+    let dynamics = t.options.dynamics(&t.model, true)?;
+    let mut q = QLearner::new(&t.model, q_params(settings))?;
+    let mut rng = rng_stream(settings.seed, run_stream(settings, t.spec.index, seed, 0));
+    let mut tr = Tracker::new(&dynamics, &t.model, settings);
+    for _ in 0..settings.episodes {
+        let ep = q.episode(&mut rng);
+        tr.record(ep.total_reward, q.total_steps(), || {
+            Ok(q.q().greedy().actions().iter().map(|a| a.map(|a| a.index())).collect())
+        })?;
+    }
+    Ok(tr.finish(t, settings, seed, "flat", q.total_steps()))
+}
+
+fn run_options(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResult> {
+    let dynamics = t.options.dynamics(&t.model, true)?;
+    let smdp = Smdp::new(&t.model, t.options.options().to_vec(), true)?;
+    let mut q = SmdpQLearner::new(&smdp, q_params(settings))?;
+    let mut rng = rng_stream(settings.seed, run_stream(settings, t.spec.index, seed, 1));
+    let mut tr = Tracker::new(&dynamics, &t.model, settings);
+    let n = t.model.n_states();
+    for _ in 0..settings.episodes {
+        let ep = q.episode(&mut rng)?;
+        tr.record(ep.total_reward, q.total_steps(), || {
+            let greedy: Vec<Option<Choice>> = StateId::all(n).map(|s| q.greedy(s)).collect();
+            Ok(choice_indices(&dynamics, &greedy)?)
+        })?;
+    }
+    Ok(tr.finish(t, settings, seed, "options", q.total_steps()))
+}
+
+fn partition_params(settings: &Settings) -> PartitionLearning {
+    let ps = settings.partition;
+    PartitionLearning {
+        gamma: settings.gamma,
+        learning_rate: LearningRate::Constant(settings.learner.learning_rate),
+        exploration: settings.learner.exploration,
+        explore: ps.explore,
+        max_steps: settings.learner.max_steps,
+        initial_q: settings.learner.initial_q,
+        epsilon_p: ps.epsilon_p,
+        min_visits: ps.min_visits,
+        disagreement: ps.disagreement,
+        warmup: ps.warmup,
+        delta: ps.delta,
+        epsilon: ps.epsilon,
+        refine: true,
+    }
+}
+
+fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResult> {
+    let in_use: Vec<OptionId> = (0..t.options.len()).map(OptionId::new).collect();
+    let mut l = PartitionLearner::new(&t.model, &t.options, &t.partition, &in_use, partition_params(settings))?;
+    let initial_blocks = l.n_blocks();
+    let mut rng = rng_stream(settings.seed, run_stream(settings, t.spec.index, seed, 2));
+    let dynamics = l.dynamics().clone();
+    let mut tr = Tracker::new(&dynamics, &t.model, settings);
+    for _ in 0..settings.episodes {
+        let ep = l.episode(&mut rng)?;
+        tr.record(ep.total_reward, l.total_steps(), || Ok(l.greedy_indices()))?;
+    }
+    let report = l.value_report(&t.v_star, 1e-10)?;
+    let goal = StateSet::from_mask(
+        StateId::all(t.model.n_states())
+            .map(|s| t.model.is_terminal(s))
+            .collect(),
+    );
+    let t3 = l.theorem3(&goal, 0.0)?;
+    let mut r = tr.finish(t, settings, seed, "partition", l.total_steps());
+    r.partition = Some(PartitionReport {
+        initial_blocks,
+        final_blocks: l.n_blocks(),
+        refinements: l.refinements().len(),
+        unresolved: l.unresolved(),
+        policy_loss: report.policy_loss,
+        theorem2_loss: report.theorem2.loss,
+        theorem2_bound: report.theorem2.bound,
+        theorem2_epsilon_p: report.theorem2.epsilon_p,
+        theorem2_within_bound: report.theorem2.within_bound,
+        blocks_without_common_optimum: report.theorem2.blocks_without_common_optimum,
+        refinement_threshold: l.threshold(),
+        theorem3_holds: t3.holds,
+        theorem3_min_reach: t3.min_reach,
+    });
+    Ok(r)
+}
+
+/// Everything measured, before it is summarised.
+struct Outcome {
+    tasks: Vec<TaskSpec>,
+    /// `runs[learner][task * seeds + seed]`.
+    runs: [Vec<RunResult>; 3],
+}
+
+/// Learns every new task with the three learners (in parallel; the result does not depend
+/// on the number of threads, since every run has its own random stream).
+fn learn_tasks(p: &Prepared, settings: &Settings) -> Result<Outcome> {
+    let cells = draw_tasks(&p.world, settings.tasks, settings.seed, 2);
+    let tasks: Vec<NewTask> = cells
+        .par_iter()
+        .enumerate()
+        .map(|(i, &(o, d))| new_task(p, settings, i, o, d))
+        .collect::<Result<_>>()?;
+    // longest runs first, so that the last jobs are short
+    let jobs: Vec<(usize, usize, usize)> = [2usize, 1, 0]
+        .into_iter()
+        .flat_map(|l| (0..tasks.len()).flat_map(move |t| (0..settings.seeds).map(move |s| (l, t, s))))
+        .collect();
+    let results: Vec<RunResult> = jobs
+        .par_iter()
+        .map(|&(l, t, s)| match l {
+            0 => run_flat(&tasks[t], settings, s),
+            1 => run_options(&tasks[t], settings, s),
+            _ => run_partition(&tasks[t], settings, s),
+        })
+        .collect::<Result<_>>()?;
+    let mut runs: [Vec<RunResult>; 3] = Default::default();
+    for r in results {
+        let l = LEARNERS.iter().position(|&n| n == r.learner).unwrap_or(0);
+        runs[l].push(r);
+    }
+    for r in &mut runs {
+        r.sort_by_key(|r| (r.task, r.seed));
+    }
+    Ok(Outcome {
+        tasks: tasks.into_iter().map(|t| t.spec).collect(),
+        runs,
+    })
+}
+
+/// Two-sided 95% quantile of Student's t with `df` degrees of freedom.
+fn t95(df: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+    ];
+    match df {
+        0 => f64::NAN,
+        d if d <= 30 => T[d - 1],
+        _ => 1.96,
+    }
+}
+
+/// Mean and 95% confidence interval of the mean (Student's t) of `xs`.
+fn mean_band(xs: &[f64]) -> (f64, f64, f64) {
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    if xs.len() < 2 {
+        return (mean, mean, mean);
+    }
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    let h = t95(xs.len() - 1) * (var / n).sqrt();
+    (mean, mean - h, mean + h)
+}
+
+/// Median of step counts where `None` (never near-optimal) counts as infinite; `None` when
+/// the median itself is infinite.
+fn median_steps(steps: &[Option<u64>]) -> Option<f64> {
+    quantile_steps(steps, 0.5)
+}
+
+fn quantile_steps(steps: &[Option<u64>], q: f64) -> Option<f64> {
+    let mut v: Vec<f64> = steps.iter().map(|s| s.map_or(f64::INFINITY, |s| s as f64)).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let pos = q * (v.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    if !v[hi].is_finite() {
+        return None;
+    }
+    Some(v[lo] + (v[hi] - v[lo]) * (pos - lo as f64))
+}
+
+/// Returns per episode, averaged over tasks per seed, in windows of `smoothing` episodes:
+/// `(episode, mean, lower, upper)` over seeds.
+fn return_curve(runs: &[RunResult], seeds: usize, episodes: usize, smoothing: usize) -> Vec<(f64, f64, f64, f64)> {
+    let w = smoothing.max(1);
+    let mut out = Vec::new();
+    let mut e0 = 0;
+    while e0 < episodes {
+        let e1 = (e0 + w).min(episodes);
+        let per_seed: Vec<f64> = (0..seeds)
+            .map(|k| {
+                let rs: Vec<&RunResult> = runs.iter().filter(|r| r.seed == k).collect();
+                let sum: f64 = rs.iter().map(|r| r.returns[e0..e1].iter().sum::<f64>()).sum();
+                sum / (rs.len() * (e1 - e0)) as f64
+            })
+            .collect();
+        let (m, lo, hi) = mean_band(&per_seed);
+        out.push(((e0 + e1) as f64 / 2.0, m, lo, hi));
+        e0 = e1;
+    }
+    out
+}
+
+/// The greedy policy's normalised value `(V − V_min)/(V* − V_min)` at the start against
+/// primitive steps, on `grid`, averaged over tasks per seed: `(steps, mean, lower, upper)`.
+fn value_curve(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings, grid: &[u64]) -> Vec<(f64, f64, f64, f64)> {
+    let v_min = worst_value(settings.gamma);
+    grid.iter()
+        .map(|&x| {
+            let per_seed: Vec<f64> = (0..settings.seeds)
+                .map(|k| {
+                    let rs: Vec<&RunResult> = runs.iter().filter(|r| r.seed == k).collect();
+                    let sum: f64 = rs
+                        .iter()
+                        .map(|r| {
+                            let v_star = tasks[r.task].optimal_value_start;
+                            let v = r.curve.iter().take_while(|c| c.0 <= x).last().map_or(v_min, |c| c.1);
+                            (v - v_min) / (v_star - v_min)
+                        })
+                        .sum();
+                    sum / rs.len() as f64
+                })
+                .collect();
+            let (m, lo, hi) = mean_band(&per_seed);
+            (x as f64, m, lo, hi)
+        })
+        .collect()
+}
+
+/// `n` step counts spaced geometrically from `lo` to `hi` (both included, deduplicated).
+fn log_grid(lo: u64, hi: u64, n: usize) -> Vec<u64> {
+    let (a, b) = ((lo.max(1) as f64).ln(), (hi.max(lo).max(1) as f64).ln());
+    let mut g: Vec<u64> = (0..n)
+        .map(|i| (a + (b - a) * i as f64 / (n.max(2) - 1) as f64).exp().round() as u64)
+        .collect();
+    g.dedup();
+    g
+}
+
+fn series(name: &str, curve: &[(f64, f64, f64, f64)]) -> Series {
+    Series {
+        name: name.into(),
+        points: curve.iter().map(|c| (c.0, c.1)).collect(),
+        band: Some(curve.iter().map(|c| (c.0, c.2, c.3)).collect()),
+    }
+}
+
+/// Per learner: the summary of its runs.
+#[derive(Debug, Clone, Serialize)]
+struct LearnerSummary {
+    runs: usize,
+    reached: usize,
+    steps_median: Option<f64>,
+    steps_quartiles: [Option<f64>; 2],
+    total_steps_median: f64,
+    final_normalised_value_mean: f64,
+}
+
+fn summarise(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings) -> LearnerSummary {
+    let steps: Vec<Option<u64>> = runs.iter().map(|r| r.steps_to_near_optimal).collect();
+    let mut totals: Vec<f64> = runs.iter().map(|r| r.total_steps as f64).collect();
+    totals.sort_by(f64::total_cmp);
+    let v_min = worst_value(settings.gamma);
+    let normalised: f64 = runs
+        .iter()
+        .map(|r| (r.final_value_start - v_min) / (tasks[r.task].optimal_value_start - v_min))
+        .sum::<f64>()
+        / runs.len().max(1) as f64;
+    LearnerSummary {
+        runs: runs.len(),
+        reached: steps.iter().filter(|s| s.is_some()).count(),
+        steps_median: median_steps(&steps),
+        steps_quartiles: [quantile_steps(&steps, 0.25), quantile_steps(&steps, 0.75)],
+        total_steps_median: quantile(&totals, 0.5),
+        final_normalised_value_mean: normalised,
+    }
+}
+
+fn median_of(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    quantile(&v, 0.5)
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("never (median run not near-optimal)".into(), num)
+}
+
+pub(crate) fn run(ctx: &Context) -> Result<()> {
+    let settings = Settings::full(ctx.seed);
+    ctx.write_json("config.json", &settings)?;
+    let (p, first) = prepare(&settings)?;
+    let out = learn_tasks(&p, &settings)?;
+    let n_states = p.world.n_states();
+
+    let summaries: Vec<LearnerSummary> = out.runs.iter().map(|r| summarise(r, &out.tasks, &settings)).collect();
+    let part: Vec<&PartitionReport> = out.runs[2].iter().filter_map(|r| r.partition.as_ref()).collect();
+    let n_blocks = median_of(part.iter().map(|r| r.final_blocks as f64).collect());
+    let initial_blocks = median_of(part.iter().map(|r| r.initial_blocks as f64).collect());
+    let value_loss = median_of(part.iter().map(|r| r.theorem2_loss).collect());
+    let bound = median_of(part.iter().map(|r| r.theorem2_bound).collect());
+    let max_loss = part.iter().map(|r| r.theorem2_loss).fold(f64::NEG_INFINITY, f64::max);
+    let within = part.iter().filter(|r| r.theorem2_within_bound).count();
+    let policy_loss = median_of(part.iter().map(|r| r.policy_loss).collect());
+    let no_common = part.iter().filter(|r| r.blocks_without_common_optimum > 0).count();
+    let theorem3 = part.iter().filter(|r| r.theorem3_holds).count();
+    let speedup = |a: usize, b: usize| match (summaries[a].steps_median, summaries[b].steps_median) {
+        (Some(x), Some(y)) if y > 0.0 => Some(x / y),
+        _ => None,
+    };
+    let speedup_pf = speedup(0, 2);
+    let speedup_of = speedup(0, 1);
+
+    let metrics = serde_json::json!({
+        "steps_to_near_optimal": {
+            "flat": summaries[0].steps_median,
+            "options": summaries[1].steps_median,
+            "partition": summaries[2].steps_median,
+        },
+        "speedup_partition_vs_flat": speedup_pf,
+        "speedup_options_vs_flat": speedup_of,
+        "n_blocks": n_blocks,
+        "n_blocks_initial": initial_blocks,
+        "n_states": n_states,
+        "value_loss": value_loss,
+        "value_loss_max": max_loss,
+        "bound": bound,
+        "runs_within_bound": within,
+        "policy_loss_start": policy_loss,
+        "runs_theorem3_holds": theorem3,
+        "runs_with_blocks_without_common_optimum": no_common,
+        "learners": {
+            "flat": summaries[0],
+            "options": summaries[1],
+            "partition": summaries[2],
+        },
+        "first_task": first,
+        "tasks": out.tasks,
+    });
+    ctx.write_json("metrics.json", &metrics)?;
+    let all: Vec<&RunResult> = out.runs.iter().flatten().collect();
+    ctx.write_json("runs.json", &all)?;
+
+    // figures
+    let names = [
+        "(a) flat Q-learning",
+        "(b) Q-learning with options",
+        "(c) partition space with refinement",
+    ];
+    let returns: Vec<Series> = out
+        .runs
+        .iter()
+        .zip(names)
+        .map(|(r, n)| {
+            series(
+                n,
+                &return_curve(r, settings.seeds, settings.episodes, settings.smoothing),
+            )
+        })
+        .collect();
+    plot::save(
+        ctx.dir(),
+        "transfer_returns",
+        &LineChart {
+            title: &format!(
+                "Return per episode (mean over {} tasks; mean and 95% band over {} seeds)",
+                settings.tasks, settings.seeds
+            ),
+            x_label: "episode",
+            y_label: "return",
+            series: &returns,
+            log_x: false,
+        },
+    )?;
+    let max_steps = all.iter().map(|r| r.total_steps).max().unwrap_or(1);
+    let grid = log_grid(10_000, max_steps, 200);
+    let values: Vec<Series> = out
+        .runs
+        .iter()
+        .zip(names)
+        .map(|(r, n)| series(n, &value_curve(r, &out.tasks, &settings, &grid)))
+        .collect();
+    plot::save(
+        ctx.dir(),
+        "transfer_values",
+        &LineChart {
+            title: "Greedy policy's value at the start, (V − V_min)/(V* − V_min)",
+            x_label: "primitive steps",
+            y_label: "normalised value",
+            series: &values,
+            log_x: true,
+        },
+    )?;
+
+    // report
+    let mut r = String::new();
+    writeln!(r, "# three-rooms-transfer (seed {})\n", settings.seed)?;
+    writeln!(
+        r,
+        "Subgoal paper, sections IV–VI. The paper's transfer figure is lost in the scan and its text \
+         gives no numbers for this experiment: it says only that the approach \"significantly \
+         accelerates learning of even complex task strategies while maintaining the quality of the \
+         found solution within predetermined bounds\". The paper's column below is therefore mostly \
+         empty.\n"
+    )?;
+    writeln!(r, "## First task\n")?;
+    writeln!(r, "| quantity | measured | paper |\n| --- | --- | --- |")?;
+    writeln!(r, "| Q-learning steps | {} | — |", first.q_learning_steps)?;
+    writeln!(
+        r,
+        "| greedy value at the start / optimal | {} / {} | — |",
+        num(first.policy_value_start),
+        num(first.optimal_value_start)
+    )?;
+    writeln!(
+        r,
+        "| subgoals (Monte Carlo, {} paths) / exhaustive | {} / {} (same set: {}) | \"doorways, entry points of stairways\" |",
+        first.mc_paths, first.subgoals_mc, first.subgoals_exhaustive, first.mc_equals_exhaustive
+    )?;
+    writeln!(r, "| options | {} | — |", first.options)?;
+    writeln!(
+        r,
+        "| phase-1 blocks (δ = {}) | {} | — |\n",
+        settings.partition.delta, first.phase1_blocks
+    )?;
+    writeln!(
+        r,
+        "Subgoals:\n\n| state | place | arm | holding | ratio |\n| --- | --- | --- | --- | --- |"
+    )?;
+    for s in &first.subgoals {
+        writeln!(
+            r,
+            "| {} | {} | {} | {} | {} |",
+            s.state,
+            s.place,
+            if s.arm_open { "open" } else { "closed" },
+            s.holding,
+            num(s.ratio)
+        )?;
+    }
+    writeln!(
+        r,
+        "\n## New tasks: {} tasks × {} seeds × 3 learners, {} episodes each\n",
+        settings.tasks, settings.seeds, settings.episodes
+    )?;
+    writeln!(
+        r,
+        "Steps until the greedy policy is near-optimal (`V − V_min ≥ 0.95 (V* − V_min)` at the start, \
+         `V_min = {}`), evaluated every {} episodes; median over all runs, a run that never gets there \
+         counting as infinite.\n",
+        num(worst_value(settings.gamma)),
+        settings.eval_every
+    )?;
+    writeln!(
+        r,
+        "| learner | runs near-optimal | median steps | quartiles | median steps taken | mean final normalised value | paper |\n| --- | --- | --- | --- | --- | --- | --- |"
+    )?;
+    for (l, s) in summaries.iter().enumerate() {
+        writeln!(
+            r,
+            "| {} | {} / {} | {} | {} – {} | {} | {} | — |",
+            names[l],
+            s.reached,
+            s.runs,
+            opt(s.steps_median),
+            opt(s.steps_quartiles[0]),
+            opt(s.steps_quartiles[1]),
+            num(s.total_steps_median),
+            num(s.final_normalised_value_mean)
+        )?;
+    }
+    writeln!(r, "\n| quantity | measured | goal / paper |\n| --- | --- | --- |")?;
+    writeln!(
+        r,
+        "| speedup (c) vs (a), ratio of medians | {} | goal ≥ 5; paper: \"significantly accelerates\" |",
+        speedup_pf.map_or("undefined".into(), num)
+    )?;
+    writeln!(
+        r,
+        "| speedup (b) vs (a) | {} | — |",
+        speedup_of.map_or("undefined".into(), num)
+    )?;
+    writeln!(
+        r,
+        "| abstract states (median over runs): after phase 2 / final | {} / {} of {} states | — |",
+        num(initial_blocks),
+        num(n_blocks),
+        n_states
+    )?;
+    writeln!(
+        r,
+        "| ‖V* − V*_P‖∞ of the final abstract SMDP (median, max) | {}, {} | — |",
+        num(value_loss),
+        num(max_loss)
+    )?;
+    writeln!(
+        r,
+        "| theorem 2 bound 2 ε_P/(1−γ) (median) | {} | \"within predetermined bounds\" |",
+        num(bound)
+    )?;
+    writeln!(r, "| runs within the bound | {within} / {} | — |", part.len())?;
+    writeln!(
+        r,
+        "| runs with a block that breaks condition (C) | {no_common} / {} | — |",
+        part.len()
+    )?;
+    writeln!(
+        r,
+        "| loss of the greedy block policy at the start (median) | {} | — |",
+        num(policy_loss)
+    )?;
+    writeln!(
+        r,
+        "| runs where theorem 3's condition holds (δ = 0) | {theorem3} / {} | — |\n",
+        part.len()
+    )?;
+    writeln!(r, "## Per task (median steps to near-optimal over seeds)\n")?;
+    writeln!(
+        r,
+        "| task | object | drop | V* | blocks after phase 2 | flat | options | partition |\n| --- | --- | --- | --- | --- | --- | --- | --- |"
+    )?;
+    for t in &out.tasks {
+        let med = |l: usize| {
+            let s: Vec<Option<u64>> = out.runs[l]
+                .iter()
+                .filter(|r| r.task == t.index)
+                .map(|r| r.steps_to_near_optimal)
+                .collect();
+            median_steps(&s).map_or("—".into(), num)
+        };
+        writeln!(
+            r,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            t.index,
+            t.object,
+            t.drop,
+            num(t.optimal_value_start),
+            t.initial_blocks,
+            med(0),
+            med(1),
+            med(2)
+        )?;
+    }
+    writeln!(
+        r,
+        "\nFigures: `transfer_returns.svg/png` (return per episode), `transfer_values.svg/png` (greedy \
+         value against primitive steps). Every run: `runs.json`."
+    )?;
+    ctx.write_text("report.md", &r)?;
+    println!("{r}");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn near_optimal_is_measured_from_the_worst_value() {
+        // V* = 0, V_min = −100: the floor is −5
+        let curve = [(10, -60.0), (20, -5.5), (30, -4.9), (40, -1.0)];
+        assert_eq!(near_optimal(&curve, 0.0, -100.0, 0.05), Some(30));
+        assert_eq!(near_optimal(&curve[..2], 0.0, -100.0, 0.05), None);
+    }
+
+    #[test]
+    fn unreached_runs_count_as_infinite_in_the_median() {
+        assert_eq!(median_steps(&[Some(10), Some(30), None]), Some(30.0));
+        assert_eq!(median_steps(&[Some(10), None, None]), None);
+        assert_eq!(quantile_steps(&[Some(10), Some(20)], 0.5), Some(15.0));
+        assert_eq!(log_grid(10, 1000, 3), vec![10, 100, 1000]);
+        let (m, lo, hi) = mean_band(&[1.0, 3.0]);
+        assert!((m - 2.0).abs() < 1e-12 && (hi - m - 12.706).abs() < 1e-9 && (m - lo - 12.706).abs() < 1e-9);
+    }
+
+    #[test]
+    fn every_run_has_its_own_stream() {
+        let s = Settings::full(0);
+        let mut streams: Vec<u64> = (0..s.tasks)
+            .flat_map(|t| (0..s.seeds).flat_map(move |k| (0..3).map(move |l| (t, k, l))))
+            .map(|(t, k, l)| run_stream(&s, t, k, l))
+            .collect();
+        let n = streams.len();
+        streams.sort_unstable();
+        streams.dedup();
+        assert_eq!(streams.len(), n);
+        assert!(streams[0] > 2);
+    }
+
+    /// A small run of the three learners on one new task, with options to the two
+    /// doorways of floor 1 (empty hand and holding), checks the bookkeeping end to end.
+    #[test]
+    fn small_transfer_run_counts_steps_and_reports_the_bound() {
+        let mut s = Settings::full(3);
+        s.tasks = 1;
+        s.seeds = 2;
+        s.episodes = 30;
+        s.eval_every = 5;
+        s.learner.max_steps = 300;
+        let world = domain("three_rooms.ron").unwrap();
+        let door = world.state_of_cell(Cell::new(1, 5, 2)).unwrap();
+        let subgoals = StateSet::from_states(world.n_states(), [door, StateId::new(door.index() + 3)]).unwrap();
+        let p = build(world, &subgoals, &s).unwrap();
+        let out = learn_tasks(&p, &s).unwrap();
+        assert_eq!(out.tasks.len(), 1);
+        for (l, runs) in out.runs.iter().enumerate() {
+            assert_eq!(runs.len(), 2);
+            for r in runs {
+                assert_eq!(r.learner, LEARNERS[l]);
+                assert_eq!(r.returns.len(), 30);
+                assert_eq!(r.curve.len(), 6);
+                assert!(r.curve.windows(2).all(|w| w[0].0 <= w[1].0));
+                assert_eq!(r.curve.last().unwrap().0, r.total_steps);
+                assert!(r.final_value_start <= out.tasks[0].optimal_value_start + 1e-2);
+            }
+        }
+        let pr = out.runs[2][0].partition.as_ref().unwrap();
+        assert!(pr.final_blocks >= pr.initial_blocks);
+        assert!(pr.theorem2_bound >= 0.0 && pr.theorem2_loss >= 0.0);
+        // the same seed gives the same runs
+        let again = learn_tasks(&p, &s).unwrap();
+        assert_eq!(again.runs[2][1].returns, out.runs[2][1].returns);
+        assert_eq!(again.runs[0][0].curve, out.runs[0][0].curve);
+    }
+}

@@ -31,6 +31,8 @@ enum Command {
     Partition(commands::partition::Args),
     /// Learn reward weights from demonstrations by MaxEnt IRL.
     Irl(commands::irl::Args),
+    /// Print the state sequences of a motion-capture recording (Motive CSV or C3D).
+    Inspect(commands::inspect::Args),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -43,6 +45,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Subgoals(args) => commands::subgoals::run(&args),
         Command::Partition(args) => commands::partition::run(&args),
         Command::Irl(args) => commands::irl::run(&args),
+        Command::Inspect(args) => commands::inspect::run(&args),
     }
 }
 

@@ -1,0 +1,2 @@
+//! Benchmarks of hirl-nav (filled in below).
+fn main() {}

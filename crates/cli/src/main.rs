@@ -33,6 +33,8 @@ enum Command {
     Irl(commands::irl::Args),
     /// Print the state sequences of a motion-capture recording (Motive CSV or C3D).
     Inspect(commands::inspect::Args),
+    /// Navigation: learn a cost map from recorded walks (`learn`), plan paths on it (`plan`).
+    Nav(commands::nav::Args),
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -46,6 +48,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Partition(args) => commands::partition::run(&args),
         Command::Irl(args) => commands::irl::run(&args),
         Command::Inspect(args) => commands::inspect::run(&args),
+        Command::Nav(args) => commands::nav::run(&args),
     }
 }
 

@@ -1,6 +1,7 @@
 //! `cargo xtask compare-peers WHAT`: the same problems through hirl and the references.
 
 mod betweenness;
+mod dijkstra;
 mod maxent;
 mod vi;
 
@@ -24,6 +25,8 @@ enum What {
     Betweenness(betweenness::Args),
     /// MaxEnt IRL iterations against the numpy reference.
     Maxent(maxent::Args),
+    /// Dijkstra on the 100×100 cost grid against scipy's csgraph.dijkstra.
+    Dijkstra(dijkstra::Args),
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
@@ -31,6 +34,7 @@ pub(crate) fn run(args: &Args) -> Result<()> {
         What::Vi(a) => vi::run(a),
         What::Betweenness(a) => betweenness::run(a),
         What::Maxent(a) => maxent::run(a),
+        What::Dijkstra(a) => dijkstra::run(a),
     }
 }
 

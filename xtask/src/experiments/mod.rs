@@ -6,6 +6,7 @@
 
 mod four_rooms;
 mod maxent_recovery;
+mod nav;
 mod scene;
 mod subgoal_common;
 mod three_rooms;
@@ -88,6 +89,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "scene",
         about: "the table-setting world: room, zones, feature maps, recorded paths, demonstrator round trip",
         run: scene::run,
+    },
+    Experiment {
+        name: "nav",
+        about: "H3: MaxEnt IRL cost map from walking paths, leave-one-out NLL and Hausdorff distance vs baselines",
+        run: nav::run,
     },
 ];
 

@@ -2,6 +2,7 @@
 
 pub(crate) mod inspect;
 pub(crate) mod irl;
+pub(crate) mod nav;
 pub(crate) mod partition;
 pub(crate) mod solve;
 pub(crate) mod subgoals;

@@ -1,0 +1,233 @@
+//! `hirl nav learn` and `hirl nav plan` end to end: the documented keys, a model that plans
+//! around the furniture, and one-line errors with exit status 2 and no output file left
+//! behind.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn fixtures() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
+}
+
+/// Runs `hirl` with `args`; returns (exit code, stdout, stderr).
+fn hirl(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_hirl"))
+        .args(args)
+        .output()
+        .expect("run hirl");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+/// A scratch folder unique to this test run.
+fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir()
+        .join(format!("hirl-cli-nav-{}", std::process::id()))
+        .join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A scratch file holding `text`.
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let path = scratch_dir("files").join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Checks that `args` fail with status 2 and exactly one stderr line starting with `error:`
+/// and containing every fragment of `expected`.
+fn check_error(args: &[&str], expected: &[&str]) {
+    let (code, stdout, stderr) = hirl(args);
+    assert_eq!(code, 2, "args {args:?}: stderr {stderr}");
+    assert!(stdout.is_empty(), "args {args:?}: stdout {stdout}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "args {args:?}: stderr {stderr:?}");
+    assert!(lines[0].starts_with("error: "), "{}", lines[0]);
+    for frag in expected {
+        assert!(lines[0].contains(frag), "{:?} lacks {frag:?}", lines[0]);
+    }
+}
+
+fn as_str(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A folder with the short task-1 fixture recording only.
+fn recordings() -> PathBuf {
+    let dir = scratch_dir("recordings");
+    std::fs::copy(
+        fixtures().join("recordings/task1_short.csv"),
+        dir.join("task1_short.csv"),
+    )
+    .unwrap();
+    dir
+}
+
+/// Learns a model (a few updates) and returns its path.
+fn learned_model(name: &str) -> PathBuf {
+    let out = scratch_dir("models").join(name);
+    let scene = fixtures().join("scenes/lab.ron");
+    let (code, stdout, stderr) = hirl(&[
+        "nav",
+        "learn",
+        "--recordings",
+        s(&recordings()),
+        "--scene",
+        s(&scene),
+        "--out",
+        s(&out),
+        "--max-iterations",
+        "3",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["recordings"], 1);
+    assert!(v["paths"].as_u64().unwrap() >= 1, "{v}");
+    assert!(v["nll_per_step"].as_f64().unwrap() > 0.0);
+    let weights = v["weights"].as_array().unwrap();
+    assert_eq!(weights.len(), 25);
+    assert!(weights.iter().all(|w| w["weight"].as_f64().unwrap() > 0.0));
+    assert_eq!(v["out"], s(&out));
+    out
+}
+
+#[test]
+fn learn_then_plan_prints_the_documented_keys() {
+    let model = learned_model("nav.ron");
+    let text = std::fs::read_to_string(&model).unwrap();
+    assert!(text.contains("format: \"hirl-nav-model\"") && text.contains("version: 1"));
+    // from near the big shelf to near the small shelf, metres in the scene's frame
+    let (code, stdout, stderr) = hirl(&[
+        "nav",
+        "plan",
+        "--model",
+        s(&model),
+        "--from",
+        "0.9,2.5",
+        "--to",
+        "3.22,0.9",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: Value = serde_json::from_str(&stdout).unwrap();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    assert_eq!(keys.len(), 3, "{keys:?}");
+    for k in ["cells", "polyline", "length_m"] {
+        assert!(keys.contains(&k), "missing {k}");
+    }
+    let cells = v["cells"].as_array().unwrap();
+    let line = v["polyline"].as_array().unwrap();
+    assert_eq!(cells.len(), line.len());
+    // the cells of the two points (4 cm cells) at the ends
+    assert_eq!(cells[0], serde_json::json!([22, 62]));
+    assert_eq!(*cells.last().unwrap(), serde_json::json!([80, 22]));
+    // 8-connected, and the length is the polyline's
+    let xy = |p: &Value| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+    let mut length = 0.0;
+    for w in line.windows(2) {
+        let ((x0, y0), (x1, y1)) = (xy(&w[0]), xy(&w[1]));
+        let d = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+        assert!(d > 0.039 && d < 0.0566, "{d}");
+        length += d;
+    }
+    let l = v["length_m"].as_f64().unwrap();
+    assert!((l - length).abs() < 1e-9, "{l} vs {length}");
+    let straight = ((3.22f64 - 0.9).powi(2) + (0.9f64 - 2.5).powi(2)).sqrt();
+    assert!(l >= straight - 0.06 && l < 1.5 * straight, "{l}");
+}
+
+#[test]
+fn bad_inputs_give_one_line_errors_and_no_output_file() {
+    let scene = fixtures().join("scenes/lab.ron");
+    let empty = scratch_dir("empty");
+    let out = scratch_dir("bad").join("never.ron");
+    let learn = |dir: &Path, scene: &Path| {
+        vec![
+            "nav".to_owned(),
+            "learn".to_owned(),
+            "--recordings".to_owned(),
+            s(dir).to_owned(),
+            "--scene".to_owned(),
+            s(scene).to_owned(),
+            "--out".to_owned(),
+            s(&out).to_owned(),
+        ]
+    };
+    check_error(&as_str(&learn(&empty, &scene)), &["no recordings"]);
+    check_error(
+        &as_str(&learn(&scratch_dir("missing").join("nope"), &scene)),
+        &["cannot read"],
+    );
+    let bad_scene = scratch("scene.ron", "(name: \"x\")");
+    check_error(&as_str(&learn(&recordings(), &bad_scene)), &["scene.ron"]);
+    let junk = scratch_dir("junk");
+    std::fs::write(junk.join("a.csv"), "not,a,recording\n").unwrap();
+    check_error(&as_str(&learn(&junk, &scene)), &["a.csv"]);
+    let mut zero = learn(&recordings(), &scene);
+    zero.extend(["--horizon".to_owned(), "0".to_owned()]);
+    check_error(&as_str(&zero), &["horizon"]);
+    let mut short = learn(&recordings(), &scene);
+    short.extend(["--horizon".to_owned(), "3".to_owned()]);
+    check_error(&as_str(&short), &["horizon 3"]);
+    assert!(!out.exists(), "no output file after a failure");
+    let leftovers: Vec<_> = std::fs::read_dir(out.parent().unwrap()).unwrap().collect();
+    assert!(leftovers.is_empty(), "no temporary file left behind: {leftovers:?}");
+
+    let model = learned_model("for_errors.ron");
+    let m = s(&model);
+    check_error(
+        &["nav", "plan", "--model", m, "--from", "0.9", "--to", "1,1"],
+        &["--from", "X,Y"],
+    );
+    check_error(
+        &["nav", "plan", "--model", m, "--from", "a,1", "--to", "1,1"],
+        &["not a number"],
+    );
+    check_error(
+        &["nav", "plan", "--model", m, "--from", "1,1", "--to", "inf,1"],
+        &["not finite"],
+    );
+    check_error(
+        &["nav", "plan", "--model", m, "--from", "-1,1", "--to", "1,1"],
+        &["outside"],
+    );
+    // the middle of the table
+    check_error(
+        &["nav", "plan", "--model", m, "--from", "1,1", "--to", "2.6,2.5"],
+        &["obstacle"],
+    );
+    check_error(
+        &[
+            "nav",
+            "plan",
+            "--model",
+            "/nonexistent/nav.ron",
+            "--from",
+            "1,1",
+            "--to",
+            "2,1",
+        ],
+        &["cannot read"],
+    );
+    let text = std::fs::read_to_string(&model).unwrap();
+    let v2 = scratch("v2.ron", &text.replace("version: 1,", "version: 2,"));
+    check_error(
+        &["nav", "plan", "--model", s(&v2), "--from", "1,1", "--to", "2,1"],
+        &["v2.ron", "version 2"],
+    );
+    let cut = scratch("cut.ron", &text[..text.len() / 3]);
+    check_error(
+        &["nav", "plan", "--model", s(&cut), "--from", "1,1", "--to", "2,1"],
+        &["cut.ron", "line"],
+    );
+    check_error(&["nav", "plan", "--model", m], &["--from"]);
+    check_error(&["nav"], &[]);
+}

@@ -229,7 +229,8 @@ impl CostMap {
 
 /// Length of a polyline, in its units.
 pub fn polyline_length(points: &[Point]) -> f64 {
-    points.windows(2).map(|w| w[0].distance(w[1])).sum()
+    // `+ 0.0`: the empty sum of f64 is -0.0
+    points.windows(2).map(|w| w[0].distance(w[1])).sum::<f64>() + 0.0
 }
 
 fn check_shape(nx: usize, ny: usize, cell_size: f64) -> Result<usize> {

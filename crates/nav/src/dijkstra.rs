@@ -130,6 +130,18 @@ pub fn cheapest_path(map: &CostMap, from: Cell, to: Cell) -> Result<(f64, Vec<Ce
     }
 }
 
+/// The cells of the `nx × ny` grid next to cell `u`, with the index of the move (into
+/// [`MOVES`]) that reaches each.
+#[inline]
+fn neighbours(u: usize, nx: usize, ny: usize) -> impl Iterator<Item = (usize, usize)> {
+    let (x, y) = ((u % nx) as i32, (u / nx) as i32);
+    MOVES.iter().enumerate().filter_map(move |(m, &(dx, dy))| {
+        let (vx, vy) = (x + dx, y + dy);
+        let inside = vx >= 0 && vy >= 0 && (vx as usize) < nx && (vy as usize) < ny;
+        inside.then(|| (m, vy as usize * nx + vx as usize))
+    })
+}
+
 fn run(map: &CostMap, source: Cell, target: Option<usize>) -> Result<ShortestPaths> {
     let s = map.id(source)?;
     let blocked = map.blocked();
@@ -157,13 +169,7 @@ fn run(map: &CostMap, source: Cell, target: Option<usize>) -> Result<ShortestPat
             break;
         }
         let du = f64::from_bits(bits);
-        let (x, y) = ((u % nx) as i32, (u / nx) as i32);
-        for (m, &(dx, dy)) in MOVES.iter().enumerate() {
-            let (vx, vy) = (x + dx, y + dy);
-            if vx < 0 || vy < 0 || vx as usize >= nx || vy as usize >= ny {
-                continue;
-            }
-            let v = vy as usize * nx + vx as usize;
+        for (m, v) in neighbours(u, nx, ny) {
             if blocked[v] || done[v] {
                 continue;
             }
@@ -208,13 +214,7 @@ impl GridGraph {
             if blocked[u] {
                 continue;
             }
-            let (x, y) = ((u % nx) as i32, (u / nx) as i32);
-            for (m, &(dx, dy)) in MOVES.iter().enumerate() {
-                let (vx, vy) = (x + dx, y + dy);
-                if vx < 0 || vy < 0 || vx as usize >= nx || vy as usize >= ny {
-                    continue;
-                }
-                let v = vy as usize * nx + vx as usize;
+            for (m, v) in neighbours(u, nx, ny) {
                 if !blocked[v] {
                     graph.add_edge(NodeIndex::new(u), NodeIndex::new(v), map.costs()[v] * MOVE_LENGTH[m]);
                 }

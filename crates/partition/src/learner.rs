@@ -19,7 +19,9 @@
 //! contradicts its block.
 //!
 //! After each decision in `s`, once `s` has been the source of `min_visits` primitive
-//! steps (and `warmup` episodes have ended), the learner compares the best abstract value
+//! steps and `warmup_steps` primitive steps have been taken in all (whether or not any
+//! episode has ended: in a large task the first episodes may all be cut off, and a
+//! warm-up that waited for an ended episode would then never pass), the learner compares the best abstract value
 //! with the best original value (see [`Disagreement`]). When they differ by more than
 //! the bound of theorem 2, `2 ε_P / (1 − γ)` for the tolerance `ε_P` the caller sets, the
 //! primitive action with the highest learned `Q(s, a)` joins `B`'s stability set and `B`
@@ -99,10 +101,11 @@ pub struct PartitionLearning {
     pub min_visits: u32,
     /// Which values the refinement test compares.
     pub disagreement: Disagreement,
-    /// Episodes that must have ended (not been cut off) before the refinement test runs:
-    /// until the task's reward has been seen, every learned value is a transient and
-    /// differences between them say nothing about the abstraction.
-    pub warmup: usize,
+    /// Primitive steps, over all episodes, before the refinement test runs: the first
+    /// learned values are transients whose differences say little about the
+    /// abstraction. Counted in steps, not in ended episodes, so that the test starts
+    /// even when no episode reaches the goal within `max_steps` (≥ 0).
+    pub warmup_steps: u64,
     /// δ of equation 8 for refining blocks (≥ 0).
     pub delta: f64,
     /// ε of equation 9 for refining blocks (≥ 0).
@@ -123,7 +126,7 @@ impl Default for PartitionLearning {
             epsilon_p: 0.1,
             min_visits: 10,
             disagreement: Disagreement::SameState,
-            warmup: 1,
+            warmup_steps: 1000,
             delta: 0.0,
             epsilon: 0.0,
             refine: true,
@@ -304,7 +307,6 @@ pub struct PartitionLearner<'m, M: Mdp + ?Sized> {
     history: Vec<LearnerEpisode>,
     events: Vec<RefinementEvent>,
     unresolved: u64,
-    terminated: usize,
 }
 
 /// What executing one choice did.
@@ -470,7 +472,6 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
             history: Vec::new(),
             events: Vec::new(),
             unresolved: 0,
-            terminated: 0,
         })
     }
 
@@ -540,7 +541,7 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
                 let alpha = p.alpha(self.qp_visits[k]);
                 self.qp[k] += alpha * (target - self.qp[k]);
             }
-            if p.refine && self.terminated >= p.warmup {
+            if p.refine && self.steps >= p.warmup_steps {
                 self.check_disagreement(s, ep_index(&self.history));
             }
             ep.total_reward += out.total_reward;
@@ -556,9 +557,6 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         ep.total_steps = self.steps;
         ep.n_blocks = self.blocks.len();
         ep.refinements = self.events.len();
-        if ep.termination == Termination::Terminated {
-            self.terminated += 1;
-        }
         self.history.push(ep);
         Ok(ep)
     }

@@ -176,24 +176,20 @@ fn same_state_test_refines_less_than_block_value_test() {
 }
 
 #[test]
-fn refinement_waits_for_the_reward_and_happens_in_the_goal_room() {
+fn refinement_waits_for_the_warm_up_steps_and_happens_in_the_goal_room() {
     let s = setup();
     let in_use = [OptionId(0), OptionId(1)];
-    let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, params()).unwrap();
+    let p = params();
+    let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, p.clone()).unwrap();
     let mut rng = rng_stream(11, 0);
     let start_blocks = l.n_blocks();
     for _ in 0..300 {
         l.episode(&mut rng).unwrap();
     }
-    let first_success = l
-        .history()
-        .iter()
-        .position(|e| e.termination == Termination::Terminated)
-        .expect("the goal was reached");
     let events = l.refinements();
     assert!(!events.is_empty());
     assert!(
-        events.iter().all(|e| e.episode > first_success),
+        events.iter().all(|e| e.total_steps >= p.warmup_steps),
         "refined before the warm-up ended"
     );
     assert!(l.n_blocks() > start_blocks);
@@ -209,6 +205,33 @@ fn refinement_waits_for_the_reward_and_happens_in_the_goal_room() {
     }
     // the blocks stay a partition that refines the initial one
     assert!(l.partition().refines(&s.partition));
+}
+
+/// The warm-up once waited for an ended episode: where every episode was cut off before
+/// the goal, the learner never refined.
+#[test]
+fn refinement_starts_even_when_no_episode_ever_ends() {
+    let s = setup();
+    let in_use = [OptionId(0), OptionId(1)];
+    let p = PartitionLearning {
+        max_steps: 5,
+        warmup_steps: 500,
+        ..params()
+    };
+    let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, p.clone()).unwrap();
+    let mut rng = rng_stream(5, 0);
+    let start_blocks = l.n_blocks();
+    for _ in 0..2000 {
+        l.episode(&mut rng).unwrap();
+    }
+    assert!(
+        l.history().iter().all(|e| e.termination == Termination::Truncated),
+        "an episode reached the goal"
+    );
+    let events = l.refinements();
+    assert!(!events.is_empty(), "no refinement without an ended episode");
+    assert!(events.iter().all(|e| e.total_steps >= p.warmup_steps));
+    assert!(l.n_blocks() > start_blocks);
 }
 
 #[test]

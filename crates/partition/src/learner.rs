@@ -62,6 +62,11 @@ pub enum Exploration {
     /// value, so an optimistic `initial_q` makes exploration systematic, as in flat
     /// Q-learning.
     OriginalGreedy,
+    /// A uniformly random primitive action among the block's choices (uniform among all
+    /// of them where the block has none), as flat Q-learning explores: an exploratory
+    /// option is a long jump to its subgoal, and with many options such jumps come every
+    /// few decisions and hold the agent near the subgoals.
+    Primitives,
 }
 
 /// Which two values the refinement test compares (the paper's sentence admits both).
@@ -570,6 +575,18 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
                     let live = row.iter().filter(|q| **q != f64::NEG_INFINITY).count();
                     let k = rng.random_range(0..live);
                     if let Some((i, _)) = row.iter().enumerate().filter(|(_, q)| **q != f64::NEG_INFINITY).nth(k) {
+                        return i;
+                    }
+                }
+                Exploration::Primitives => {
+                    let live = row[..self.n_actions]
+                        .iter()
+                        .filter(|q| **q != f64::NEG_INFINITY)
+                        .count();
+                    let pool = if live > 0 { &row[..self.n_actions] } else { row };
+                    let live = pool.iter().filter(|q| **q != f64::NEG_INFINITY).count();
+                    let k = rng.random_range(0..live);
+                    if let Some((i, _)) = pool.iter().enumerate().filter(|(_, q)| **q != f64::NEG_INFINITY).nth(k) {
                         return i;
                     }
                 }

@@ -10,8 +10,9 @@ use hirl_mdp::{
     rng_stream,
 };
 use hirl_partition::{
-    Disagreement, Dynamics, OptionSet, PartitionError, PartitionLearner, PartitionLearning, PartitionParams, Phase1,
-    SubgoalOptions, build_partition, choice_indices, evaluate_choices, expected_value, first_within, reward_refinement,
+    Disagreement, Dynamics, Exploration, OptionSet, PartitionError, PartitionLearner, PartitionLearning,
+    PartitionParams, Phase1, SubgoalOptions, build_partition, choice_indices, evaluate_choices, expected_value,
+    first_within, reward_refinement,
 };
 
 const GAMMA: f64 = 0.95;
@@ -380,4 +381,33 @@ fn documented_transfer_wiring_runs() {
     let report = learner.value_report(&v_star, 1e-10).unwrap();
     assert!(report.theorem2.within_bound && report.theorem2.converged);
     assert!(learner.n_blocks() < task.n_states());
+}
+
+/// Exploratory options are long jumps to their subgoals; `Exploration::Primitives`
+/// explores with primitive actions only, so with ε = 1 every decision is one step.
+#[test]
+fn primitive_exploration_takes_one_step_per_decision() {
+    let s = setup();
+    let in_use = [OptionId(0), OptionId(1)];
+    let run = |explore: Exploration| {
+        let p = PartitionLearning {
+            exploration: 1.0,
+            explore,
+            max_steps: 200,
+            ..params()
+        };
+        let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, p).unwrap();
+        let mut rng = rng_stream(3, 0);
+        (0..20)
+            .map(|_| {
+                let e = l.episode(&mut rng).unwrap();
+                (e.decisions, e.steps)
+            })
+            .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    };
+    let (decisions, steps) = run(Exploration::Primitives);
+    assert!(steps > 0);
+    assert_eq!(decisions, steps);
+    let (decisions, steps) = run(Exploration::Uniform);
+    assert!(decisions < steps, "uniform exploration never ran an option");
 }

@@ -65,7 +65,7 @@ pub enum Exploration {
     /// A uniformly random primitive action among the block's choices (uniform among all
     /// of them where the block has none), as flat Q-learning explores: an exploratory
     /// option is a long jump to its subgoal, and with many options such jumps come every
-    /// few decisions and hold the agent near the subgoals.
+    /// few decisions and hold the learner near the subgoals.
     Primitives,
 }
 

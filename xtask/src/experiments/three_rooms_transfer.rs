@@ -558,7 +558,7 @@ fn run_flat(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResult> 
 /// over everything `s` allows (ties at random); exploratory ones over the primitive
 /// actions only, as flat Q-learning's: an exploratory option would be a long jump to its
 /// subgoal, and with ε = 0.1 over 10 primitives and O options such jumps come every few
-/// decisions and keep the agent near the subgoals.
+/// decisions and keep the learner near the subgoals.
 struct OptionsLearner<'s, 'm> {
     smdp: &'s Smdp<'m, GridWorld>,
     width: usize,

@@ -10,8 +10,9 @@ use hirl_mdp::{
     rng_stream,
 };
 use hirl_partition::{
-    Disagreement, Dynamics, OptionSet, PartitionError, PartitionLearner, PartitionLearning, PartitionParams, Phase1,
-    SubgoalOptions, build_partition, choice_indices, evaluate_choices, expected_value, first_within, reward_refinement,
+    Disagreement, Dynamics, Exploration, OptionSet, PartitionError, PartitionLearner, PartitionLearning,
+    PartitionParams, Phase1, SubgoalOptions, build_partition, choice_indices, evaluate_choices, expected_value,
+    first_within, reward_refinement,
 };
 
 const GAMMA: f64 = 0.95;
@@ -176,24 +177,20 @@ fn same_state_test_refines_less_than_block_value_test() {
 }
 
 #[test]
-fn refinement_waits_for_the_reward_and_happens_in_the_goal_room() {
+fn refinement_waits_for_the_warm_up_steps_and_happens_in_the_goal_room() {
     let s = setup();
     let in_use = [OptionId(0), OptionId(1)];
-    let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, params()).unwrap();
+    let p = params();
+    let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, p.clone()).unwrap();
     let mut rng = rng_stream(11, 0);
     let start_blocks = l.n_blocks();
     for _ in 0..300 {
         l.episode(&mut rng).unwrap();
     }
-    let first_success = l
-        .history()
-        .iter()
-        .position(|e| e.termination == Termination::Terminated)
-        .expect("the goal was reached");
     let events = l.refinements();
     assert!(!events.is_empty());
     assert!(
-        events.iter().all(|e| e.episode > first_success),
+        events.iter().all(|e| e.total_steps >= p.warmup_steps),
         "refined before the warm-up ended"
     );
     assert!(l.n_blocks() > start_blocks);
@@ -209,6 +206,33 @@ fn refinement_waits_for_the_reward_and_happens_in_the_goal_room() {
     }
     // the blocks stay a partition that refines the initial one
     assert!(l.partition().refines(&s.partition));
+}
+
+/// The warm-up once waited for an ended episode: where every episode was cut off before
+/// the goal, the learner never refined.
+#[test]
+fn refinement_starts_even_when_no_episode_ever_ends() {
+    let s = setup();
+    let in_use = [OptionId(0), OptionId(1)];
+    let p = PartitionLearning {
+        max_steps: 5,
+        warmup_steps: 500,
+        ..params()
+    };
+    let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, p.clone()).unwrap();
+    let mut rng = rng_stream(5, 0);
+    let start_blocks = l.n_blocks();
+    for _ in 0..2000 {
+        l.episode(&mut rng).unwrap();
+    }
+    assert!(
+        l.history().iter().all(|e| e.termination == Termination::Truncated),
+        "an episode reached the goal"
+    );
+    let events = l.refinements();
+    assert!(!events.is_empty(), "no refinement without an ended episode");
+    assert!(events.iter().all(|e| e.total_steps >= p.warmup_steps));
+    assert!(l.n_blocks() > start_blocks);
 }
 
 #[test]
@@ -357,4 +381,33 @@ fn documented_transfer_wiring_runs() {
     let report = learner.value_report(&v_star, 1e-10).unwrap();
     assert!(report.theorem2.within_bound && report.theorem2.converged);
     assert!(learner.n_blocks() < task.n_states());
+}
+
+/// Exploratory options are long jumps to their subgoals; `Exploration::Primitives`
+/// explores with primitive actions only, so with ε = 1 every decision is one step.
+#[test]
+fn primitive_exploration_takes_one_step_per_decision() {
+    let s = setup();
+    let in_use = [OptionId(0), OptionId(1)];
+    let run = |explore: Exploration| {
+        let p = PartitionLearning {
+            exploration: 1.0,
+            explore,
+            max_steps: 200,
+            ..params()
+        };
+        let mut l = PartitionLearner::new(&s.g.mdp, &s.options, &s.partition, &in_use, p).unwrap();
+        let mut rng = rng_stream(3, 0);
+        (0..20)
+            .map(|_| {
+                let e = l.episode(&mut rng).unwrap();
+                (e.decisions, e.steps)
+            })
+            .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1))
+    };
+    let (decisions, steps) = run(Exploration::Primitives);
+    assert!(steps > 0);
+    assert_eq!(decisions, steps);
+    let (decisions, steps) = run(Exploration::Uniform);
+    assert!(decisions < steps, "uniform exploration never ran an option");
 }

@@ -12,7 +12,8 @@
 //!   [`SoftValueIteration`] and [`soft_value_iteration_finite`], Q-values, greedy and
 //!   Boltzmann policies;
 //! - learning: [`QLearner`] (tabular Q-learning, ε-greedy) and [`SmdpQLearner`] (SMDP
-//!   Q-learning over options);
+//!   Q-learning over options, exploring among all choices or, [`SmdpExploration`], among
+//!   the primitive actions only);
 //! - options ([`MarkovOption`]) and their exact multi-time models [`OptionModel`]
 //!   (equations 1–2 of the subgoal paper), and the [`Smdp`] of primitives and options;
 //! - seeded simulation ([`sample_trajectory`], [`Termination`]) through
@@ -61,7 +62,7 @@ pub use deterministic::DeterministicMdp;
 pub use error::{Format, MdpError, PROBABILITY_TOLERANCE, Result};
 pub use finite::{FiniteMdp, FiniteMdpBuilder};
 pub use ids::{ActionId, BlockId, OptionId, StateId};
-pub use learn::{Episode, LearningRate, QLearner, QLearning, QLearningRun, SmdpQLearner, q_learning};
+pub use learn::{Episode, LearningRate, QLearner, QLearning, QLearningRun, SmdpExploration, SmdpQLearner, q_learning};
 pub use model::{Mdp, Transition, check_model};
 pub use options::{Choice, MarkovOption, ModelMethod, OptionModel, Outcome, Smdp, SmdpSolution};
 pub use policy::{

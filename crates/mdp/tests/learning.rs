@@ -3,7 +3,7 @@
 
 use hirl_mdp::{
     ActionId, Choice, DeterministicPolicy, FiniteMdp, LearningRate, MarkovOption, OptionId, QLearner, QLearning, Smdp,
-    SmdpQLearner, StateId, StateSet, Termination, ValueIteration, rng_stream,
+    SmdpExploration, SmdpQLearner, StateId, StateSet, Termination, ValueIteration, rng_stream,
 };
 
 /// A corridor of `n` cells; action 0 moves right with probability 0.8 (else stays), action
@@ -151,6 +151,42 @@ fn smdp_q_learning_same_seed_same_bits_other_seed_differs() {
     };
     assert_eq!(run(1), run(1));
     assert_ne!(run(1), run(2));
+}
+
+#[test]
+fn smdp_q_learning_can_explore_with_primitives_only() {
+    let n = 8;
+    let mdp = corridor(n);
+    let smdp = Smdp::new(&mdp, vec![run_right(&mdp, n)], true).unwrap();
+    // with ε = 1 every decision explores: among primitives only, the option is never run
+    // and its values stay where they started
+    let always = QLearning {
+        exploration: 1.0,
+        max_steps: 50,
+        ..params()
+    };
+    let mut agent = SmdpQLearner::new(&smdp, always.clone())
+        .unwrap()
+        .exploring(SmdpExploration::Primitives);
+    let mut rng = rng_stream(5, 0);
+    for _ in 0..20 {
+        agent.episode(&mut rng).unwrap();
+    }
+    for s in 0..n - 1 {
+        assert_eq!(
+            agent.get(StateId::new(s), Choice::Option(OptionId(0))),
+            Some(0.0),
+            "state {s}"
+        );
+    }
+    assert!((0..n - 1).any(|s| agent.get(StateId::new(s), Choice::Primitive(ActionId(1))).unwrap() < 0.0));
+    // exploring among every choice, the option is tried and its value moves
+    let mut all = SmdpQLearner::new(&smdp, always).unwrap();
+    let mut rng = rng_stream(5, 0);
+    for _ in 0..20 {
+        all.episode(&mut rng).unwrap();
+    }
+    assert!((0..n - 1).any(|s| all.get(StateId::new(s), Choice::Option(OptionId(0))).unwrap() != 0.0));
 }
 
 #[test]

@@ -23,7 +23,8 @@ use crate::plot::{self, LineChart, Series};
 use anyhow::{Result, bail};
 use hirl_gridworld::{Cell, GridState, GridWorld, Task};
 use hirl_mdp::{
-    Choice, LearningRate, Mdp, OptionId, QLearner, QLearning, Smdp, StateId, StateSet, ValueIteration, rng_stream,
+    Choice, LearningRate, Mdp, OptionId, QLearner, QLearning, Smdp, SmdpExploration, SmdpQLearner, StateId, StateSet,
+    ValueIteration, rng_stream,
 };
 use hirl_partition::{
     CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner, PartitionLearning, Phase1,
@@ -552,126 +553,25 @@ fn run_flat(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResult> 
     Ok(tr.finish(t, settings, seed, "flat", q.total_steps()))
 }
 
-/// SMDP Q-learning over the primitives and the options (Bradtke & Duff; Sutton, Precup &
-/// Singh 1999, §3): after choice `c` from `s` ran `k` steps with discounted reward `R` to
-/// `s'`, `Q(s,c) ← Q(s,c) + α [R + γ^k max_c' Q(s',c') − Q(s,c)]`. Greedy choices range
-/// over everything `s` allows (ties at random); exploratory ones over the primitive
+/// SMDP Q-learning over the primitives and the options. Exploratory choices are primitive
 /// actions only, as flat Q-learning's: an exploratory option would be a long jump to its
-/// subgoal, and with ε = 0.1 over 10 primitives and O options such jumps come every few
+/// subgoal, and with ε = 0.1 over 10 primitives and 14 options such jumps come every few
 /// decisions and keep the learner near the subgoals.
-struct OptionsLearner<'s, 'm> {
-    smdp: &'s Smdp<'m, GridWorld>,
-    width: usize,
-    n_actions: usize,
-    q: Vec<f64>,
-    steps: u64,
-}
-
-impl<'s, 'm> OptionsLearner<'s, 'm> {
-    fn new(smdp: &'s Smdp<'m, GridWorld>, initial_q: f64) -> Self {
-        let n = smdp.model().n_states();
-        let width = smdp.n_choices();
-        let mut q = vec![f64::NEG_INFINITY; n * width];
-        for s in StateId::all(n) {
-            for c in smdp.choices(s) {
-                q[s.index() * width + smdp.index_of(c)] = initial_q;
-            }
-        }
-        Self {
-            smdp,
-            width,
-            n_actions: smdp.model().n_actions(),
-            q,
-            steps: 0,
-        }
-    }
-
-    fn row(&self, s: StateId) -> &[f64] {
-        &self.q[s.index() * self.width..(s.index() + 1) * self.width]
-    }
-
-    fn value(&self, s: StateId) -> f64 {
-        let m = self.row(s).iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if m == f64::NEG_INFINITY { 0.0 } else { m }
-    }
-
-    /// The greedy choice (first maximal slot), as the curves evaluate it.
-    fn greedy(&self, s: StateId) -> Option<Choice> {
-        let row = self.row(s);
-        let best = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        if best == f64::NEG_INFINITY {
-            return None;
-        }
-        row.iter().position(|&q| q == best).map(|i| self.smdp.choice_at(i))
-    }
-
-    fn choose(&self, s: StateId, p: &QLearning, rng: &mut impl rand::Rng) -> usize {
-        let row = self.row(s);
-        if p.exploration > 0.0 && rng.random::<f64>() < p.exploration {
-            let live: Vec<usize> = (0..self.n_actions).filter(|&i| row[i] != f64::NEG_INFINITY).collect();
-            if !live.is_empty() {
-                return live[rng.random_range(0..live.len())];
-            }
-        }
-        let best = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let ties: Vec<usize> = (0..self.width).filter(|&i| row[i] == best).collect();
-        ties[if ties.len() > 1 {
-            rng.random_range(0..ties.len())
-        } else {
-            0
-        }]
-    }
-
-    /// One episode from the model's start; returns its total reward.
-    fn episode(&mut self, p: &QLearning, rng: &mut impl rand::Rng) -> Result<f64> {
-        let model = self.smdp.model();
-        let mut s = hirl_mdp::sample_from(&model.initial_distribution(), rng);
-        let (mut steps, mut total) = (0usize, 0.0);
-        let alpha = match p.learning_rate {
-            LearningRate::Constant(a) => a,
-            LearningRate::Visits { .. } => bail!("the options learner takes a constant learning rate"),
-        };
-        while steps < p.max_steps && !model.is_terminal(s) {
-            let i = self.choose(s, p, rng);
-            let out = self
-                .smdp
-                .execute(s, self.smdp.choice_at(i), p.gamma, p.max_steps - steps, rng)?;
-            let target = out.reward
-                + if out.done {
-                    0.0
-                } else {
-                    out.discount * self.value(out.next)
-                };
-            let slot = &mut self.q[s.index() * self.width + i];
-            *slot += alpha * (target - *slot);
-            total += out.total_reward;
-            steps += out.steps;
-            self.steps += out.steps as u64;
-            s = out.next;
-            if out.done {
-                break;
-            }
-        }
-        Ok(total)
-    }
-}
-
 fn run_options(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResult> {
     let dynamics = t.options.dynamics(&t.model, true)?;
     let smdp = Smdp::new(&t.model, t.options.options().to_vec(), true)?;
-    let params = q_params(settings);
     let n = t.model.n_states();
-    let mut q = OptionsLearner::new(&smdp, params.initial_q);
+    let mut q = SmdpQLearner::new(&smdp, q_params(settings))?.exploring(SmdpExploration::Primitives);
     let mut rng = rng_stream(settings.seed, run_stream(settings, t.spec.index, seed, 1));
     let mut tr = Tracker::new(&dynamics, &t.model, settings);
     for _ in 0..settings.episodes {
-        let total = q.episode(&params, &mut rng)?;
-        tr.record(total, q.steps, || {
+        let total = q.episode(&mut rng)?.total_reward;
+        tr.record(total, q.total_steps(), || {
             let greedy: Vec<Option<Choice>> = StateId::all(n).map(|s| q.greedy(s)).collect();
             Ok(choice_indices(&dynamics, &greedy)?)
         })?;
     }
-    Ok(tr.finish(t, settings, seed, "options", q.steps))
+    Ok(tr.finish(t, settings, seed, "options", q.total_steps()))
 }
 
 fn partition_params(settings: &Settings) -> PartitionLearning {
@@ -1227,34 +1127,6 @@ mod tests {
 
     /// With ε = 1 the options learner explores only with primitive actions: the option
     /// entries keep their initial value, the primitive ones learn.
-    #[test]
-    fn options_learner_explores_with_primitives_only() {
-        let world = domain("three_rooms.ron").unwrap();
-        let door = world.state_of_cell(Cell::new(1, 5, 2)).unwrap();
-        let subgoals = StateSet::from_states(world.n_states(), [door]).unwrap();
-        let options = OptionSet::to_subgoals(&world, &subgoals, &SubgoalOptions::new(0.99)).unwrap();
-        let smdp = Smdp::new(&world, options.options().to_vec(), true).unwrap();
-        let params = QLearning {
-            gamma: 0.99,
-            learning_rate: LearningRate::Constant(0.1),
-            exploration: 1.0,
-            max_steps: 100,
-            initial_q: 0.0,
-        };
-        let mut l = OptionsLearner::new(&smdp, 0.0);
-        let mut rng = rng_stream(1, 0);
-        for _ in 0..20 {
-            l.episode(&params, &mut rng).unwrap();
-        }
-        assert_eq!(l.steps, 2000);
-        let a = world.n_actions();
-        let opt: Vec<f64> = (0..world.n_states()).map(|s| l.q[s * l.width + a]).collect();
-        assert!(opt.iter().all(|&q| q == 0.0 || q == f64::NEG_INFINITY));
-        assert!(l.q.iter().any(|&q| q < 0.0 && q.is_finite()));
-    }
-
-    /// A small run of the three learners on one new task, with options to the two
-    /// doorways of floor 1 (empty hand and holding), checks the bookkeeping end to end.
     #[test]
     fn small_transfer_run_counts_steps_and_reports_the_bound() {
         let mut s = Settings::full(3);

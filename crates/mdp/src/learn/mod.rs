@@ -4,7 +4,7 @@ mod q_learning;
 mod smdp_q;
 
 pub use q_learning::{Episode, LearningRate, QLearner, QLearning, QLearningRun, q_learning};
-pub use smdp_q::SmdpQLearner;
+pub use smdp_q::{SmdpExploration, SmdpQLearner};
 
 use crate::StateId;
 use rand::{Rng, RngExt};
@@ -13,18 +13,27 @@ use rand::{Rng, RngExt};
 /// `epsilon` a uniformly random one, otherwise a maximal one with ties broken uniformly
 /// at random. `None` when every entry is `-∞`.
 pub(crate) fn epsilon_greedy(row: &[f64], epsilon: f64, rng: &mut impl Rng) -> Option<usize> {
-    let live = row.iter().filter(|q| **q != f64::NEG_INFINITY).count();
-    if live == 0 {
+    epsilon_greedy_among(row, row.len(), epsilon, rng)
+}
+
+/// ε-greedy over `row` whose exploratory choice is drawn among the available slots below
+/// `explorable` only (when there is none, the choice is greedy); ties of the greedy choice
+/// broken at random. `None` when no slot is available.
+pub(crate) fn epsilon_greedy_among(row: &[f64], explorable: usize, epsilon: f64, rng: &mut impl Rng) -> Option<usize> {
+    if row.iter().all(|q| *q == f64::NEG_INFINITY) {
         return None;
     }
     if epsilon > 0.0 && rng.random::<f64>() < epsilon {
-        let k = rng.random_range(0..live);
-        return row
-            .iter()
-            .enumerate()
-            .filter(|(_, q)| **q != f64::NEG_INFINITY)
-            .nth(k)
-            .map(|(i, _)| i);
+        let live = row[..explorable].iter().filter(|q| **q != f64::NEG_INFINITY).count();
+        if live > 0 {
+            let k = rng.random_range(0..live);
+            return row[..explorable]
+                .iter()
+                .enumerate()
+                .filter(|(_, q)| **q != f64::NEG_INFINITY)
+                .nth(k)
+                .map(|(i, _)| i);
+        }
     }
     let best = row.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let ties = row.iter().filter(|q| **q == best).count();

@@ -1,6 +1,6 @@
 //! SMDP Q-learning over options and primitive actions.
 
-use super::{QLearning, Visits, epsilon_greedy};
+use super::{QLearning, Visits, epsilon_greedy_among};
 use crate::StateId;
 use crate::error::Result;
 use crate::learn::Episode;
@@ -8,6 +8,19 @@ use crate::model::Mdp;
 use crate::options::{Choice, Smdp};
 use crate::sample::{Termination, sample_from};
 use rand::Rng;
+
+/// What an exploratory (probability ε) decision of [`SmdpQLearner`] draws from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SmdpExploration {
+    /// Every choice available in the state, primitives and options alike.
+    #[default]
+    AllChoices,
+    /// The available primitive actions only (greedy decisions still range over every
+    /// choice): exploration then moves one step at a time, as flat Q-learning's does,
+    /// instead of jumping to an option's subgoal. Without primitives in the SMDP, or where
+    /// none is available, the decision is greedy.
+    Primitives,
+}
 
 /// SMDP Q-learning: after executing choice `c` from `s` for `k` steps with discounted
 /// reward `R` and arriving in `s'`,
@@ -29,6 +42,7 @@ pub struct SmdpQLearner<'s, 'm, M: Mdp + ?Sized> {
     visits: Visits,
     start: Vec<(StateId, f64)>,
     steps: u64,
+    exploration: SmdpExploration,
 }
 
 impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
@@ -55,7 +69,15 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
             visits: Visits::new(n, width),
             start,
             steps: 0,
+            exploration: SmdpExploration::default(),
         })
+    }
+
+    /// The same learner exploring as `exploration` says.
+    #[must_use]
+    pub fn exploring(mut self, exploration: SmdpExploration) -> Self {
+        self.exploration = exploration;
+        self
     }
 
     /// The row of `Q(s, ·)` over choice slots (`-∞` where unavailable).
@@ -122,8 +144,14 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
         }
         let mut s = start;
         let mut discount = 1.0;
+        // the primitive actions take the first slots
+        let explorable = match self.exploration {
+            SmdpExploration::AllChoices => self.width,
+            SmdpExploration::Primitives if self.smdp.has_primitives() => model.n_actions(),
+            SmdpExploration::Primitives => 0,
+        };
         while ep.steps < p.max_steps {
-            let Some(i) = epsilon_greedy(self.row(s), p.exploration, rng) else {
+            let Some(i) = epsilon_greedy_among(self.row(s), explorable, p.exploration, rng) else {
                 unreachable!("Smdp::new guarantees a choice in every non-terminal state");
             };
             let c = self.smdp.choice_at(i);

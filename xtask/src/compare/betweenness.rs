@@ -1,9 +1,9 @@
 //! `cargo xtask compare-peers betweenness`: Brandes betweenness against networkx.
 
 use super::{Case, Comparison, out_dir, print_table};
-use crate::peers::{peers_dir, python, run_script};
+use crate::peers::run_peer;
 use crate::util::{median_time, write_json};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use hirl_subgoals::{TransitionGraph, betweenness};
 use serde::Deserialize;
 use std::ffi::OsStr;
@@ -38,20 +38,13 @@ struct PeerCase {
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
-    let peers = peers_dir()?;
-    let py = python(&peers)?;
     let out = out_dir(args.out.as_ref());
-    let scratch = out.join("betweenness-peer");
     let sides: Vec<String> = args.sides.iter().map(ToString::to_string).collect();
     let repeats = args.repeats.to_string();
-    let mut script_args: Vec<&OsStr> = vec![peers.as_os_str(), scratch.as_os_str(), OsStr::new("--sides")];
+    let mut script_args: Vec<&OsStr> = vec![OsStr::new("--sides")];
     script_args.extend(sides.iter().map(OsStr::new));
     script_args.extend([OsStr::new("--repeats"), OsStr::new(&repeats)]);
-    run_script(&py, "compare_betweenness.py", &script_args)?;
-    let peer_path = scratch.join("betweenness_peer.json");
-    let peer: PeerFile =
-        serde_json::from_str(&std::fs::read_to_string(&peer_path).context("reading betweenness_peer.json")?)
-            .with_context(|| peer_path.display().to_string())?;
+    let peer: PeerFile = run_peer("betweenness", &out, &script_args)?.measured;
     let mut cases = Vec::new();
     for pc in &peer.cases {
         // networkx's undirected edges, read in both directions

@@ -9,7 +9,7 @@
 //! the file's to 1e-9.
 
 use super::{Case, Comparison, out_dir, print_table};
-use crate::peers::{peers_dir, python, run_script};
+use crate::peers::{PeerRun, run_peer};
 use crate::util::{median_time, write_json};
 use anyhow::{Context, Result, bail};
 use hirl_nav::{CostMap, GridGraph, shortest_paths};
@@ -62,25 +62,11 @@ fn max_diff(a: &[f64], b: &[Option<f64>]) -> f64 {
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
-    let peers = peers_dir()?;
-    let py = python(&peers)?;
     let out = out_dir(args.out.as_ref());
-    let scratch = out.join("dijkstra-peer");
     let repeats = args.repeats.to_string();
-    run_script(
-        &py,
-        "compare_dijkstra.py",
-        &[
-            peers.as_os_str(),
-            scratch.as_os_str(),
-            OsStr::new("--repeats"),
-            OsStr::new(&repeats),
-        ],
-    )?;
-    let peer_path = scratch.join("dijkstra_peer.json");
-    let peer: PeerFile =
-        serde_json::from_str(&std::fs::read_to_string(&peer_path).context("reading dijkstra_peer.json")?)
-            .with_context(|| peer_path.display().to_string())?;
+    let PeerRun {
+        peers, measured: peer, ..
+    } = run_peer::<PeerFile>("dijkstra", &out, &[OsStr::new("--repeats"), OsStr::new(&repeats)])?;
     let grid_path = peers.join("data").join("costgrid100.json");
     let grid: GridFile =
         serde_json::from_str(&std::fs::read_to_string(&grid_path)?).with_context(|| grid_path.display().to_string())?;

@@ -2,7 +2,7 @@
 //! reference of `../shared/peers/bench_maxent.py`, on its own problems, in one run.
 
 use super::{Case, Comparison, out_dir, print_table};
-use crate::peers::{peers_dir, python, run_script};
+use crate::peers::{PeerRun, run_peer};
 use crate::util::write_json;
 use anyhow::{Context, Result};
 use hirl_maxent::{MaxEntProblem, parse_table_problem};
@@ -109,20 +109,17 @@ fn max_rel_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
-    let peers = peers_dir()?;
-    let py = python(&peers)?;
     let out = out_dir(args.out.as_ref());
-    let scratch = out.join("maxent-peer");
     let sizes: Vec<String> = args.sizes.iter().map(ToString::to_string).collect();
     let iters = args.iters.max(1).to_string();
-    let mut script_args: Vec<&OsStr> = vec![peers.as_os_str(), scratch.as_os_str(), OsStr::new("--sizes")];
+    let mut script_args: Vec<&OsStr> = vec![OsStr::new("--sizes")];
     script_args.extend(sizes.iter().map(OsStr::new));
     script_args.extend([OsStr::new("--iters"), OsStr::new(&iters)]);
-    run_script(&py, "compare_maxent.py", &script_args)?;
-    let peer_path = scratch.join("maxent_peer.json");
-    let peer: PeerFile =
-        serde_json::from_str(&std::fs::read_to_string(&peer_path).context("reading maxent_peer.json")?)
-            .with_context(|| peer_path.display().to_string())?;
+    let PeerRun {
+        scratch,
+        measured: peer,
+        ..
+    } = run_peer::<PeerFile>("maxent", &out, &script_args)?;
 
     let threads = std::thread::available_parallelism().map(usize::from).unwrap_or(1);
     let mut cases = Vec::new();

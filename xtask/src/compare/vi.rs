@@ -1,9 +1,9 @@
 //! `cargo xtask compare-peers vi`: value iteration against pymdptoolbox.
 
 use super::{Case, Comparison, out_dir, print_table};
-use crate::peers::{peers_dir, python, run_script};
+use crate::peers::{PeerRun, run_peer};
 use crate::util::{median_time, write_json};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use hirl_mdp::{DeterministicMdp, Mdp, StateId, ValueIteration, parse_json};
 use serde::Deserialize;
 use std::ffi::OsStr;
@@ -75,19 +75,15 @@ fn solve_timed<M: Mdp>(
 }
 
 pub(crate) fn run(args: &Args) -> Result<()> {
-    let peers = peers_dir()?;
-    let py = python(&peers)?;
     let out = out_dir(args.out.as_ref());
-    let scratch = out.join("vi-peer");
     let sizes: Vec<String> = args.sizes.iter().map(ToString::to_string).collect();
     let repeats = args.repeats.to_string();
-    let mut script_args: Vec<&OsStr> = vec![peers.as_os_str(), scratch.as_os_str(), OsStr::new("--sizes")];
+    let mut script_args: Vec<&OsStr> = vec![OsStr::new("--sizes")];
     script_args.extend(sizes.iter().map(OsStr::new));
     script_args.extend([OsStr::new("--repeats"), OsStr::new(&repeats)]);
-    run_script(&py, "compare_vi.py", &script_args)?;
-    let peer_path = scratch.join("vi_peer.json");
-    let peer: PeerFile = serde_json::from_str(&std::fs::read_to_string(&peer_path).context("reading vi_peer.json")?)
-        .with_context(|| peer_path.display().to_string())?;
+    let PeerRun {
+        peers, measured: peer, ..
+    } = run_peer::<PeerFile>("vi", &out, &script_args)?;
 
     // the same stopping threshold as pymdptoolbox's span rule, applied to the stricter
     // sup-norm residual

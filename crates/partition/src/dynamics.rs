@@ -290,8 +290,9 @@ impl ChoiceModel {
     }
 }
 
-/// Sorts a row by state and merges duplicate states.
-fn merge_row(row: &mut Vec<(StateId, f64)>) {
+/// Sorts a row by its keys (states, or blocks) and merges the entries of one key, adding
+/// their weights in the row's order.
+pub(crate) fn merge_row<K: Ord + Copy>(row: &mut Vec<(K, f64)>) {
     row.sort_by_key(|e| e.0);
     let mut out = 0;
     for i in 0..row.len() {

@@ -37,7 +37,7 @@
 //! condition.
 
 use crate::abstraction::AbstractSmdp;
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, merge_row};
 use crate::error::{PartitionError, Result, check_non_negative, check_range};
 use crate::evaluate::{evaluate_choices, expected_value};
 use crate::options::OptionSet;
@@ -152,16 +152,7 @@ impl PartitionLearning {
             1.0 - f64::EPSILON,
             "must be in (0, 1)",
         )?;
-        match self.learning_rate {
-            LearningRate::Constant(a) => check_range("learning_rate", a, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?,
-            LearningRate::Visits { exponent } => check_range(
-                "learning_rate exponent",
-                exponent,
-                0.5 + f64::EPSILON,
-                1.0,
-                "must be in (0.5, 1]",
-            )?,
-        }
+        self.learning_rate.check()?;
         check_range("exploration", self.exploration, 0.0, 1.0, "must be in [0, 1]")?;
         if self.max_steps == 0 {
             return Err(PartitionError::InvalidParameter {
@@ -824,17 +815,8 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
             for &s in members {
                 row.clear();
                 row.extend(m.row(s).iter().map(|&(x, f)| (self.block_of[x.index()], f)));
-                row.sort_by_key(|e| e.0);
-                let mut i = 0;
-                while i < row.len() {
-                    let (t, mut w) = row[i];
-                    i += 1;
-                    while i < row.len() && row[i].0 == t {
-                        w += row[i].1;
-                        i += 1;
-                    }
-                    weights.push((t, w, s));
-                }
+                merge_row(&mut row);
+                weights.extend(row.iter().map(|&(t, w)| (t, w, s)));
             }
             weights.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
             let mut i = 0;

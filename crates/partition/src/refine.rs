@@ -30,7 +30,7 @@
 //! does not depend on how the states are numbered.
 
 use crate::blocks::CanonicalPartition;
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, merge_row};
 use crate::error::{PartitionError, Result, check_non_negative};
 use hirl_mdp::StateId;
 use std::collections::VecDeque;
@@ -333,17 +333,8 @@ impl<'p> Refiner<'p> {
                 for &s in members {
                     row.clear();
                     row.extend(m.row(StateId(s)).iter().map(|&(x, f)| (self.st[x.index()].block, f)));
-                    row.sort_unstable_by_key(|e| e.0);
-                    let mut i = 0;
-                    while i < row.len() {
-                        let (t, mut w) = row[i];
-                        i += 1;
-                        while i < row.len() && row[i].0 == t {
-                            w += row[i].1;
-                            i += 1;
-                        }
-                        weights.push((t, s, w));
-                    }
+                    merge_row(&mut row);
+                    weights.extend(row.iter().map(|&(t, w)| (t, s, w)));
                 }
                 weights.sort_unstable_by(|x, y| x.0.cmp(&y.0).then(x.2.total_cmp(&y.2)));
                 let mut i = 0;

@@ -4,7 +4,7 @@
 //! weight from the forward rows of `F` and compare extremes, so that tests and the
 //! command line can confirm what the refinement claims.
 
-use crate::dynamics::Dynamics;
+use crate::dynamics::{Dynamics, merge_row};
 use crate::error::{PartitionError, Result, check_non_negative};
 use crate::refine::TRANSITION_TOLERANCE;
 use hirl_mdp::{BlockId, Partition, StateId};
@@ -76,18 +76,9 @@ pub fn transition_violation(
         for s in StateId::all(dynamics.n_states()) {
             row.clear();
             row.extend(m.row(s).iter().map(|&(x, f)| (partition.block_of(x).0, f)));
-            row.sort_by_key(|e| e.0);
+            merge_row(&mut row);
             let from = partition.block_of(s).0;
-            let mut i = 0;
-            while i < row.len() {
-                let (t, mut w) = row[i];
-                i += 1;
-                while i < row.len() && row[i].0 == t {
-                    w += row[i].1;
-                    i += 1;
-                }
-                weights.push((from, t, w));
-            }
+            weights.extend(row.iter().map(|&(t, w)| (from, t, w)));
         }
         weights.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)).then(a.2.total_cmp(&b.2)));
         let mut i = 0;

@@ -22,7 +22,11 @@ pub enum LearningRate {
 }
 
 impl LearningRate {
-    fn check(&self) -> Result<()> {
+    /// Checks the rate: a constant in `(0, 1]`, a visit exponent in `(0.5, 1]`.
+    ///
+    /// # Errors
+    /// [`MdpError::InvalidParameter`] naming the one out of range.
+    pub fn check(&self) -> Result<()> {
         match *self {
             LearningRate::Constant(a) => check_range("learning_rate", a, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]"),
             LearningRate::Visits { exponent } => check_range(

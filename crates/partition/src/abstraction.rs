@@ -62,7 +62,7 @@ impl AbstractSmdp {
     /// choice of `in_use` is available everywhere.
     pub fn new(dynamics: &Dynamics, partition: &Partition, in_use: &[usize]) -> Result<Self> {
         let in_use = dynamics.checked_choices(in_use)?;
-        check_size(dynamics, partition)?;
+        dynamics.check_partition_size(partition.n_states())?;
         let sets: Vec<Vec<usize>> = partition
             .blocks()
             .iter()
@@ -85,7 +85,7 @@ impl AbstractSmdp {
     /// choice some state of its block cannot start;
     /// [`PartitionError::BlockWithoutChoice`] for a non-terminal block without choices.
     pub fn with_choices(dynamics: &Dynamics, partition: &Partition, sets: &[Vec<usize>]) -> Result<Self> {
-        check_size(dynamics, partition)?;
+        dynamics.check_partition_size(partition.n_states())?;
         if sets.len() != partition.n_blocks() {
             return Err(PartitionError::StateCount {
                 what: "action sets (one per block)",
@@ -274,15 +274,4 @@ impl AbstractSmdp {
 #[inline]
 fn backup(c: &BlockChoice, v: &[f64]) -> f64 {
     c.reward + c.transitions.iter().map(|&(t, f)| f * v[t.index()]).sum::<f64>()
-}
-
-fn check_size(dynamics: &Dynamics, p: &Partition) -> Result<()> {
-    if p.n_states() != dynamics.n_states() {
-        return Err(PartitionError::StateCount {
-            what: "partition",
-            expected: dynamics.n_states(),
-            found: p.n_states(),
-        });
-    }
-    Ok(())
 }

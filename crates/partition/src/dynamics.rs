@@ -321,6 +321,21 @@ pub struct Dynamics {
 }
 
 impl Dynamics {
+    /// Checks that a partition of `n_states` states is one of this model's states.
+    ///
+    /// # Errors
+    /// [`PartitionError::StateCount`] when the counts differ.
+    pub(crate) fn check_partition_size(&self, n_states: usize) -> Result<()> {
+        if n_states != self.n_states() {
+            return Err(PartitionError::StateCount {
+                what: "partition",
+                expected: self.n_states(),
+                found: n_states,
+            });
+        }
+        Ok(())
+    }
+
     /// Dynamics from choice models.
     ///
     /// # Errors

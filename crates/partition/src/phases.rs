@@ -81,7 +81,7 @@ pub fn split_by_rewards(
 ) -> Result<CanonicalPartition> {
     check_non_negative("epsilon", epsilon)?;
     let choices = dynamics.checked_choices(choices)?;
-    check_size(dynamics, partition)?;
+    dynamics.check_partition_size(partition.n_states())?;
     let thr = reward_threshold(dynamics, &choices, epsilon);
     let n = dynamics.n_states();
     let mut current = partition.clone();
@@ -121,17 +121,6 @@ pub fn split_by_rewards(
         current = CanonicalPartition::from_dense(labels, next as usize)?;
     }
     Ok(current)
-}
-
-fn check_size(dynamics: &Dynamics, p: &CanonicalPartition) -> Result<()> {
-    if p.n_states() != dynamics.n_states() {
-        return Err(PartitionError::StateCount {
-            what: "partition",
-            expected: dynamics.n_states(),
-            found: p.n_states(),
-        });
-    }
-    Ok(())
 }
 
 /// Phase 2: the reward split of equation 9 followed by the refinement that makes the

@@ -5,7 +5,7 @@
 //! command line can confirm what the refinement claims.
 
 use crate::dynamics::{Dynamics, merge_row};
-use crate::error::{PartitionError, Result, check_non_negative};
+use crate::error::{Result, check_non_negative};
 use crate::refine::TRANSITION_TOLERANCE;
 use hirl_mdp::{BlockId, Partition, StateId};
 use serde::Serialize;
@@ -38,17 +38,6 @@ pub struct RewardViolation {
     pub spread: f64,
 }
 
-fn check_partition(d: &Dynamics, p: &Partition) -> Result<()> {
-    if p.n_states() != d.n_states() {
-        return Err(PartitionError::StateCount {
-            what: "partition",
-            expected: d.n_states(),
-            found: p.n_states(),
-        });
-    }
-    Ok(())
-}
-
 /// The largest violation of δ-stability (equation 8) of `partition` for the given choices,
 /// or `None` when every block is δ-stable with respect to every block (up to
 /// [`TRANSITION_TOLERANCE`]).
@@ -66,7 +55,7 @@ pub fn transition_violation(
 ) -> Result<Option<TransitionViolation>> {
     check_non_negative("delta", delta)?;
     let choices = dynamics.checked_choices(choices)?;
-    check_partition(dynamics, partition)?;
+    dynamics.check_partition_size(partition.n_states())?;
     let mut worst: Option<TransitionViolation> = None;
     let mut row: Vec<(u32, f64)> = Vec::new();
     let mut weights: Vec<(u32, u32, f64)> = Vec::new();
@@ -134,7 +123,7 @@ pub fn reward_violation(
 ) -> Result<Option<RewardViolation>> {
     check_non_negative("epsilon", epsilon)?;
     let choices = dynamics.checked_choices(choices)?;
-    check_partition(dynamics, partition)?;
+    dynamics.check_partition_size(partition.n_states())?;
     let thr = reward_threshold(dynamics, &choices, epsilon);
     let mut worst: Option<RewardViolation> = None;
     for &c in &choices {

@@ -27,7 +27,9 @@
 //! primitive action with the highest learned `Q(s, a)` joins `B`'s stability set and `B`
 //! is refined for it: cut (sort-and-cut, as in phases 1 and 2) until every piece is
 //! ε-homogeneous in reward and δ-stable with respect to every block for every choice of
-//! its stability set. The pieces inherit `Q_P(B, ·)` and the stability set. Only the
+//! its stability set. The pieces inherit the stability set and, as
+//! [`PartitionLearning::piece_values`] says, `Q_P(B, ·)` or the means of their own states'
+//! learned `Q(s, ·)`. Only the
 //! block that disagreed is refined; the others keep their blocks, so refinement stays
 //! local to where the abstraction failed.
 //!
@@ -84,6 +86,20 @@ pub enum Disagreement {
     BlockValue,
 }
 
+/// Where the entries `Q_P(B', ·)` of the blocks made by a refinement start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PieceValues {
+    /// Every piece takes its parent's learned entries.
+    #[default]
+    Parent,
+    /// Every piece takes, for each choice, the mean of the original-space entries
+    /// `Q(s, c)` over its states that have been updated at least once (the parent's entry
+    /// where none has): the pieces start from what the experience in their own states
+    /// says, the value function on the original space the learner keeps for that test.
+    States,
+}
+
 /// Parameters of [`PartitionLearner`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PartitionLearning {
@@ -117,6 +133,8 @@ pub struct PartitionLearning {
     pub epsilon: f64,
     /// Whether to refine at all (without it the learner learns on the fixed partition).
     pub refine: bool,
+    /// Where the pieces of a refined block start.
+    pub piece_values: PieceValues,
 }
 
 impl Default for PartitionLearning {
@@ -135,6 +153,7 @@ impl Default for PartitionLearning {
             delta: 0.0,
             epsilon: 0.0,
             refine: true,
+            piece_values: PieceValues::Parent,
         }
     }
 }
@@ -353,7 +372,8 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     /// [`PartitionLearner::dynamics`]), every entry starts from the value of executing its
     /// choice once with the future taken as 0, and a block's entry from the mean of its
     /// states' (the block's reward in phase 2 differs from each state's by at most ε).
-    /// Blocks made by refinement inherit their parent's learned entries, as with `new`.
+    /// Blocks made by refinement start as [`PartitionLearning::piece_values`] says, as with
+    /// `new`.
     ///
     /// # Errors
     /// As [`PartitionLearner::new`]; [`PartitionError::InvalidParameter`] naming
@@ -831,6 +851,11 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
                 }
             }
             let Some((i, mut groups)) = split else {
+                if self.params.piece_values == PieceValues::States {
+                    for &p in &pieces {
+                        self.values_from_states(p);
+                    }
+                }
                 return pieces.len();
             };
             let p = pieces[i];
@@ -839,6 +864,28 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
             for g in groups {
                 let id = self.new_block(p, g);
                 pieces.push(id);
+            }
+        }
+    }
+
+    /// Sets `Q_P(p, c)`, for every choice of block `p`, to the mean of `Q(s, c)` over its
+    /// states `s` where that entry has been updated (left as it is where none has).
+    fn values_from_states(&mut self, p: usize) {
+        for slot in 0..self.width {
+            let k = p * self.width + slot;
+            if self.qp[k] == f64::NEG_INFINITY {
+                continue;
+            }
+            let (mut sum, mut n) = (0.0, 0usize);
+            for s in &self.blocks[p] {
+                let j = s.index() * self.width + slot;
+                if self.qo_visits[j] > 0 {
+                    sum += self.qo[j];
+                    n += 1;
+                }
+            }
+            if n > 0 {
+                self.qp[k] = sum / n as f64;
             }
         }
     }
@@ -1192,5 +1239,49 @@ mod tests {
             bad,
             Err(PartitionError::InvalidParameter { name: "initial_q", .. })
         ));
+    }
+
+    #[test]
+    fn refined_pieces_start_from_their_parent_or_from_their_states() {
+        let mdp = corridor();
+        let goals = StateSet::from_states(5, [StateId(2)]).unwrap();
+        let options = OptionSet::to_subgoals(&mdp, &goals, &SubgoalOptions::new(0.9)).unwrap();
+        let partition = Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+        let right = Choice::Primitive(ActionId(0));
+        let left = Choice::Primitive(ActionId(1));
+        let d = options.dynamics(&mdp, true).unwrap();
+        let reward = |s: StateId, c: Choice| d.choice(d.index_of(c).unwrap()).reward(s);
+        let run = |piece_values| {
+            let params = PartitionLearning {
+                gamma: 0.9,
+                piece_values,
+                ..PartitionLearning::default()
+            };
+            let mut l =
+                PartitionLearner::with_initial_values(&mdp, &options, &partition, &[OptionId(0)], params, reward)
+                    .unwrap();
+            // learned values of "right" in states 2 and 3 (block 1), none of "left"
+            let w = l.width;
+            for (s, q) in [(2usize, -5.0), (3, 8.0)] {
+                l.qo[s * w] = q;
+                l.qo_visits[s * w] = 3;
+            }
+            let b = l.block_of[2] as usize;
+            assert_eq!(l.block_of[3] as usize, b);
+            l.stable[b * w] = true;
+            // "right" pays −1 in 2 and +9 in 3: the block is cut in two
+            assert_eq!(l.refine_locally(b), 2);
+            assert_ne!(l.block_of[2], l.block_of[3]);
+            [
+                l.abstract_q(StateId(2), right).unwrap(),
+                l.abstract_q(StateId(3), right).unwrap(),
+                l.abstract_q(StateId(2), left).unwrap(),
+                l.abstract_q(StateId(3), left).unwrap(),
+            ]
+        };
+        // the parent's entries: the mean rewards over {2, 3}
+        assert_eq!(run(PieceValues::Parent), [4.0, 4.0, -1.0, -1.0]);
+        // each piece's own learned entries, the parent's where its states have none
+        assert_eq!(run(PieceValues::States), [-5.0, 8.0, -1.0, -1.0]);
     }
 }

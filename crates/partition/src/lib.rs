@@ -51,7 +51,8 @@ pub use dynamics::{ChoiceModel, Dynamics};
 pub use error::{PartitionError, Result};
 pub use evaluate::{ChoiceEvaluation, choice_indices, evaluate_choices, expected_value, first_within};
 pub use learner::{
-    Disagreement, Exploration, LearnerEpisode, PartitionLearner, PartitionLearning, RefinementEvent, ValueReport,
+    Disagreement, Exploration, LearnerEpisode, PartitionLearner, PartitionLearning, PieceValues, RefinementEvent,
+    ValueReport,
 };
 pub use options::{OptionReward, OptionSet, SubgoalOptions};
 pub use phases::{

@@ -19,8 +19,10 @@
 //!
 //! For trials, the environment variable `THREE_ROOMS_TRANSFER_TRIAL` shrinks or changes
 //! the settings, as comma-separated `key=value` pairs among `tasks`, `seeds`, `episodes`,
-//! `initial_q` (`model` or a number) and the partition's `delta`, `epsilon` and
-//! `epsilon_p` (non-negative numbers), for example
+//! `initial_q` (`model` or a number), the partition's `delta`, `epsilon` and
+//! `epsilon_p` (non-negative numbers), `piece_values` (`parent` or `states`, see
+//! [`PieceValues`]) and `subgoal_hands` (`discovered`: options to the discovered states;
+//! `all`: to their places with each of the four hands), for example
 //! `THREE_ROOMS_TRANSFER_TRIAL=tasks=20,seeds=3,episodes=3000,initial_q=model`; the pairs
 //! are recorded in `config.json` (`trial`). The reported figures use none.
 
@@ -28,14 +30,14 @@ use super::Context;
 use super::subgoal_common::{Learning, domain, learn, num, quantile};
 use crate::plot::{self, LineChart, Series};
 use anyhow::{Result, bail};
-use hirl_gridworld::{Cell, GridState, GridWorld, Task};
+use hirl_gridworld::{Cell, GridState, GridWorld, Hand, Task};
 use hirl_mdp::{
     Choice, LearningRate, Mdp, OptionId, QLearner, QLearning, Smdp, SmdpExploration, SmdpQLearner, StateId, StateSet,
     ValueIteration, rng_stream,
 };
 use hirl_partition::{
     CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner, PartitionLearning, Phase1,
-    SubgoalOptions, choice_indices, expected_value, reward_refinement,
+    PieceValues, SubgoalOptions, choice_indices, expected_value, reward_refinement,
 };
 use hirl_subgoals::{SubgoalDiscovery, SubgoalParams};
 use rand::RngExt;
@@ -59,6 +61,9 @@ pub(crate) struct Settings {
     spread: f64,
     /// Monte Carlo paths of the subgoal discovery (stream 1).
     mc_samples: usize,
+    /// Whether the options go to the discovered states themselves or to their places
+    /// with every hand.
+    subgoal_hands: SubgoalHands,
     /// New tasks (object and drop cells drawn from stream 2).
     tasks: usize,
     /// Learning seeds per task.
@@ -97,6 +102,16 @@ pub(crate) enum InitialQ {
     Model,
 }
 
+/// Which states the options go to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum SubgoalHands {
+    /// The discovered subgoal states.
+    Discovered,
+    /// The places of the discovered subgoals, each with all four hands.
+    All,
+}
+
 /// Exploration and step sizes, the same for the three learners.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub(crate) struct LearnerSettings {
@@ -116,6 +131,7 @@ pub(crate) struct PartitionSettings {
     warmup_steps: u64,
     explore: Exploration,
     disagreement: Disagreement,
+    piece_values: PieceValues,
 }
 
 impl Settings {
@@ -127,6 +143,7 @@ impl Settings {
             first_task: super::three_rooms::first_task_learning(),
             spread: 2.0,
             mc_samples: 1000,
+            subgoal_hands: SubgoalHands::Discovered,
             tasks: 20,
             seeds: 10,
             episodes: 10_000,
@@ -144,6 +161,7 @@ impl Settings {
                 warmup_steps: 2000,
                 explore: Exploration::Primitives,
                 disagreement: Disagreement::SameState,
+                piece_values: PieceValues::Parent,
             },
             near_optimal_fraction: 0.05,
             eval_every: 10,
@@ -178,6 +196,20 @@ impl Settings {
                 "delta" => self.partition.delta = non_negative()?,
                 "epsilon" => self.partition.epsilon = non_negative()?,
                 "epsilon_p" => self.partition.epsilon_p = non_negative()?,
+                "piece_values" => {
+                    self.partition.piece_values = match value {
+                        "parent" => PieceValues::Parent,
+                        "states" => PieceValues::States,
+                        v => bail!("trial setting piece_values must be \"parent\" or \"states\", not {v:?}"),
+                    }
+                }
+                "subgoal_hands" => {
+                    self.subgoal_hands = match value {
+                        "discovered" => SubgoalHands::Discovered,
+                        "all" => SubgoalHands::All,
+                        v => bail!("trial setting subgoal_hands must be \"discovered\" or \"all\", not {v:?}"),
+                    }
+                }
                 "tasks" => self.tasks = count()?,
                 "seeds" => self.seeds = count()?,
                 "episodes" => self.episodes = count()?,
@@ -191,7 +223,8 @@ impl Settings {
                     }
                 }
                 _ => bail!(
-                    "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p)"
+                    "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p, \
+                     piece_values, subgoal_hands)"
                 ),
             }
         }
@@ -336,9 +369,22 @@ fn prepare(settings: &Settings) -> Result<(Prepared, FirstTask)> {
     if mc.subgoals.is_empty() {
         bail!("no subgoals found on the first task's policy");
     }
-    let p = build(world, &mc.subgoals, settings)?;
-    let subgoals = mc
-        .subgoals
+    let targets = match settings.subgoal_hands {
+        SubgoalHands::Discovered => mc.subgoals.clone(),
+        SubgoalHands::All => {
+            let mut states: Vec<StateId> = Vec::new();
+            for s in mc.subgoals.iter() {
+                if let Some(GridState::At { place, .. }) = world.state(s) {
+                    for hand in Hand::ALL {
+                        states.extend(world.state_id(GridState::At { place, hand }));
+                    }
+                }
+            }
+            StateSet::from_states(world.n_states(), states)?
+        }
+    };
+    let p = build(world, &targets, settings)?;
+    let subgoals = targets
         .iter()
         .zip(p.options.options())
         .map(|(s, o)| {
@@ -677,6 +723,7 @@ fn partition_params(settings: &Settings) -> PartitionLearning {
         delta: ps.delta,
         epsilon: ps.epsilon,
         refine: true,
+        piece_values: ps.piece_values,
     }
 }
 
@@ -1239,7 +1286,15 @@ mod tests {
             .unwrap()
             .with_trial("initial_q=model");
         assert_eq!(m.unwrap().learner.initial_q, InitialQ::Model);
+        let full = Settings::full(0);
+        assert_eq!(full.partition.piece_values, PieceValues::Parent);
+        assert_eq!(full.subgoal_hands, SubgoalHands::Discovered);
+        let v = full.with_trial("piece_values=states,subgoal_hands=all").unwrap();
+        assert_eq!(v.partition.piece_values, PieceValues::States);
+        assert_eq!(v.subgoal_hands, SubgoalHands::All);
         for bad in [
+            "piece_values=own",
+            "subgoal_hands=2",
             "tasks=0",
             "seeds=x",
             "episodes",

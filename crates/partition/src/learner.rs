@@ -31,7 +31,10 @@
 //! [`PartitionLearning::piece_values`] says, `Q_P(B, ·)` or the means of their own states'
 //! learned `Q(s, ·)`. Only the
 //! block that disagreed is refined; the others keep their blocks, so refinement stays
-//! local to where the abstraction failed.
+//! local to where the abstraction failed. Where the state's best primitive is in the
+//! stability set already, the paper's rule has nothing to add; such disagreements are
+//! counted, or, with [`PartitionLearning::tighten`], answered by halving the block's own
+//! δ and ε and refining it again.
 //!
 //! Steps are counted in primitive actions, learning curves are per episode
 //! ([`LearnerEpisode`]), and [`PartitionLearner::value_report`] and
@@ -135,6 +138,14 @@ pub struct PartitionLearning {
     pub refine: bool,
     /// Where the pieces of a refined block start.
     pub piece_values: PieceValues,
+    /// What a disagreement does that adding the state's best primitive action cannot
+    /// resolve (the action is in the block's stability set already): with `false` it is
+    /// only counted ([`PartitionLearner::unresolved`]); with `true` the block's own
+    /// tolerances, δ and ε to begin with, are halved (set to 0 once below 1/1024 of
+    /// their start) and the block is refined again for its stability set, so that a block
+    /// the approximation lumps too coarsely is cut finer where, and only where, its values
+    /// disagree.
+    pub tighten: bool,
 }
 
 impl Default for PartitionLearning {
@@ -154,6 +165,7 @@ impl Default for PartitionLearning {
             epsilon: 0.0,
             refine: true,
             piece_values: PieceValues::Parent,
+            tighten: false,
         }
     }
 }
@@ -307,11 +319,16 @@ pub struct PartitionLearner<'m, M: Mdp + ?Sized> {
     n_actions: usize,
     width: usize,
     threshold: f64,
-    reward_thr: f64,
+    /// The rounding allowance added to ε in reward comparisons.
+    reward_tolerance: f64,
     block_of: Vec<u32>,
     blocks: Vec<Vec<StateId>>,
     terminal_block: Vec<bool>,
     stable: Vec<bool>,
+    /// Per block, the factor on δ and ε its refinement uses (1 at first, see
+    /// [`PartitionLearning::tighten`]).
+    block_scale: Vec<f64>,
+    tightenings: u64,
     qp: Vec<f64>,
     qp_visits: Vec<u32>,
     qo: Vec<f64>,
@@ -520,7 +537,7 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
             mdp,
             options,
             threshold: theorem2_bound(params.epsilon_p, params.gamma),
-            reward_thr: params.epsilon + REWARD_TOLERANCE * scale,
+            reward_tolerance: REWARD_TOLERANCE * scale,
             dynamics,
             params,
             n_actions,
@@ -529,6 +546,8 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
             blocks,
             terminal_block,
             stable,
+            block_scale: vec![1.0; nb],
+            tightenings: 0,
             qp,
             qp_visits: vec![0; nb * width],
             qo_visits: vec![0; n * width],
@@ -805,8 +824,16 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         let Some(a) = self.best_primitive(s) else {
             return;
         };
-        if self.stable[b * self.width + a.index()] || self.qp[b * self.width + a.index()] == f64::NEG_INFINITY {
+        if self.qp[b * self.width + a.index()] == f64::NEG_INFINITY {
             self.unresolved += 1;
+            return;
+        }
+        if self.stable[b * self.width + a.index()] {
+            if self.params.tighten && self.block_scale[b] > 0.0 {
+                self.tighten_block(b);
+            } else {
+                self.unresolved += 1;
+            }
             return;
         }
         self.stable[b * self.width + a.index()] = true;
@@ -823,6 +850,15 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         });
     }
 
+    /// Halves the tolerances of block `b` (to 0 below 1/1024) and refines it again;
+    /// returns the number of pieces.
+    fn tighten_block(&mut self, b: usize) -> usize {
+        let half = self.block_scale[b] / 2.0;
+        self.block_scale[b] = if half < 1.0 / 1024.0 { 0.0 } else { half };
+        self.tightenings += 1;
+        self.refine_locally(b)
+    }
+
     /// A new block holding `states`, with the action set and values of block `parent`.
     fn new_block(&mut self, parent: usize, states: Vec<StateId>) -> usize {
         let id = self.blocks.len();
@@ -835,6 +871,7 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         self.qp.extend_from_within(lo..hi);
         self.qp_visits.extend_from_within(lo..hi);
         self.stable.extend_from_within(lo..hi);
+        self.block_scale.push(self.block_scale[parent]);
         id
     }
 
@@ -897,14 +934,15 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         if members.len() < 2 {
             return None;
         }
-        let thr_f = self.params.delta + TRANSITION_TOLERANCE;
+        let thr_f = self.block_scale[p] * self.params.delta + TRANSITION_TOLERANCE;
+        let thr_r = self.block_scale[p] * self.params.epsilon + self.reward_tolerance;
         for slot in 0..self.width {
             if !self.stable[p * self.width + slot] {
                 continue;
             }
             let m = self.dynamics.choice(slot);
             let vals: Vec<(f64, StateId)> = members.iter().map(|&s| (m.reward(s), s)).collect();
-            let groups = sort_and_cut(vals, self.reward_thr);
+            let groups = sort_and_cut(vals, thr_r);
             if groups.len() > 1 {
                 return Some(groups);
             }
@@ -1058,9 +1096,15 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     }
 
     /// Disagreements above the threshold whose best primitive action was already in the
-    /// block's action set (nothing to add).
+    /// block's action set (nothing to add) and that were not acted on by tightening.
     pub fn unresolved(&self) -> u64 {
         self.unresolved
+    }
+
+    /// Disagreements acted on by halving a block's tolerances
+    /// ([`PartitionLearning::tighten`]).
+    pub fn tightenings(&self) -> u64 {
+        self.tightenings
     }
 
     /// `max_c Q_P(block(s), c)`.
@@ -1283,5 +1327,49 @@ mod tests {
         assert_eq!(run(PieceValues::Parent), [4.0, 4.0, -1.0, -1.0]);
         // each piece's own learned entries, the parent's where its states have none
         assert_eq!(run(PieceValues::States), [-5.0, 8.0, -1.0, -1.0]);
+    }
+
+    #[test]
+    fn a_disagreement_the_stability_set_cannot_resolve_tightens_the_block_when_asked() {
+        let mdp = corridor();
+        let goals = StateSet::from_states(5, [StateId(2)]).unwrap();
+        let options = OptionSet::to_subgoals(&mdp, &goals, &SubgoalOptions::new(0.9)).unwrap();
+        let partition = Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+        let run = |tighten| {
+            // δ = 1 lets "right" from 0 (into {0, 1}) and from 1 (out of it) share a block,
+            // ε = 1 the option to 2 from 0 (two steps) and from 1 (one step)
+            let params = PartitionLearning {
+                gamma: 0.9,
+                delta: 1.0,
+                epsilon: 1.0,
+                tighten,
+                ..PartitionLearning::default()
+            };
+            let mut l = PartitionLearner::new(&mdp, &options, &partition, &[OptionId(0)], params).unwrap();
+            let (w, b) = (l.width, l.block_of[0] as usize);
+            assert_eq!(l.block_of[1] as usize, b);
+            l.stable[b * w] = true;
+            assert_eq!(l.refine_locally(b), 1);
+            // in state 0 "right" is learned far above the block's greedy "left"
+            l.state_visits[0] = l.params.min_visits;
+            for (slot, q) in [(0, 5.0), (1, -20.0)] {
+                l.qo[slot] = q;
+                l.qo_visits[slot] = 1;
+            }
+            l.qp[b * w] = 0.0;
+            l.qp[b * w + 1] = 10.0;
+            l.qp[b * w + 2] = -100.0;
+            l.check_disagreement(StateId(0), 0);
+            (
+                l.unresolved(),
+                l.tightenings(),
+                l.block_of[0] == l.block_of[1],
+                l.refinements().len(),
+            )
+        };
+        // counted only
+        assert_eq!(run(false), (1, 0, true, 0));
+        // δ halved to 0.5: the block is cut for "right"
+        assert_eq!(run(true), (0, 1, false, 0));
     }
 }

@@ -22,7 +22,8 @@
 //! `initial_q` (`model` or a number), the partition's `delta`, `epsilon` and
 //! `epsilon_p` (non-negative numbers), `piece_values` (`parent` or `states`, see
 //! [`PieceValues`]) and `subgoal_hands` (`discovered`: options to the discovered states;
-//! `all`: to their places with each of the four hands), for example
+//! `all`: to their places with each of the four hands) and `tighten` (`0` or `1`, see
+//! `PartitionLearning::tighten`), for example
 //! `THREE_ROOMS_TRANSFER_TRIAL=tasks=20,seeds=3,episodes=3000,initial_q=model`; the pairs
 //! are recorded in `config.json` (`trial`). The reported figures use none.
 
@@ -132,6 +133,7 @@ pub(crate) struct PartitionSettings {
     explore: Exploration,
     disagreement: Disagreement,
     piece_values: PieceValues,
+    tighten: bool,
 }
 
 impl Settings {
@@ -162,6 +164,7 @@ impl Settings {
                 explore: Exploration::Primitives,
                 disagreement: Disagreement::SameState,
                 piece_values: PieceValues::Parent,
+                tighten: false,
             },
             near_optimal_fraction: 0.05,
             eval_every: 10,
@@ -210,6 +213,13 @@ impl Settings {
                         v => bail!("trial setting subgoal_hands must be \"discovered\" or \"all\", not {v:?}"),
                     }
                 }
+                "tighten" => {
+                    self.partition.tighten = match value {
+                        "0" | "false" => false,
+                        "1" | "true" => true,
+                        v => bail!("trial setting tighten must be 0 or 1, not {v:?}"),
+                    }
+                }
                 "tasks" => self.tasks = count()?,
                 "seeds" => self.seeds = count()?,
                 "episodes" => self.episodes = count()?,
@@ -224,7 +234,7 @@ impl Settings {
                 }
                 _ => bail!(
                     "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p, \
-                     piece_values, subgoal_hands)"
+                     piece_values, subgoal_hands, tighten)"
                 ),
             }
         }
@@ -318,6 +328,7 @@ struct PartitionReport {
     final_blocks: usize,
     refinements: usize,
     unresolved: u64,
+    tightenings: u64,
     policy_loss: f64,
     theorem2_loss: f64,
     theorem2_bound: f64,
@@ -724,6 +735,7 @@ fn partition_params(settings: &Settings) -> PartitionLearning {
         epsilon: ps.epsilon,
         refine: true,
         piece_values: ps.piece_values,
+        tighten: ps.tighten,
     }
 }
 
@@ -758,6 +770,7 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
         final_blocks: l.n_blocks(),
         refinements: l.refinements().len(),
         unresolved: l.unresolved(),
+        tightenings: l.tightenings(),
         policy_loss: report.policy_loss,
         theorem2_loss: report.theorem2.loss,
         theorem2_bound: report.theorem2.bound,
@@ -1289,10 +1302,15 @@ mod tests {
         let full = Settings::full(0);
         assert_eq!(full.partition.piece_values, PieceValues::Parent);
         assert_eq!(full.subgoal_hands, SubgoalHands::Discovered);
-        let v = full.with_trial("piece_values=states,subgoal_hands=all").unwrap();
+        assert!(!full.partition.tighten);
+        let v = full
+            .with_trial("piece_values=states,subgoal_hands=all,tighten=1")
+            .unwrap();
         assert_eq!(v.partition.piece_values, PieceValues::States);
         assert_eq!(v.subgoal_hands, SubgoalHands::All);
+        assert!(v.partition.tighten);
         for bad in [
+            "tighten=yes",
             "piece_values=own",
             "subgoal_hands=2",
             "tasks=0",

@@ -3,14 +3,13 @@
 //! still — no grasp, no release, every object on its surface — and a still person as one
 //! zone.
 //!
-//! Known limitation, found by this property with many more cases than it runs by default:
-//! proptest's smallest failing input has a single flaw, two samples of `plate_red` at frames
-//! 587–588 (of 600) displaced by (0.033, −0.037, 0.037) m, about as far as the reader lets a
-//! sample move from the one before (5 m/s plus 2 cm), noise seed 14704221916821970226,
-//! zone 0: the extraction reports the plate moved without the person at frame 583. The
-//! saved cases in `properties.proptest-regressions` are inputs that failed while the spike
-//! rules for short pieces between, beside or next to jumps were written (four of them with
-//! the reader before those rules); all pass now.
+//! The inputs this property failed on while the reader's rules for flaws at their thresholds
+//! were written are kept in `flaws_at_the_thresholds_of_the_reader_are_read_as_still` and
+//! `properties.proptest-regressions`. Known limitation, found with 5 000 cases per run: a
+//! single displaced first sample followed by a dropout (for example 7.4 cm up, then frames
+//! 1–6 missing) is kept when the acceleration bound allows the body to have come to rest from
+//! there in the gap; the extraction then reads the object as held at the start and put down
+//! a few frames later. The input cannot tell that apart from a real one.
 
 use hirl_scene::recording::{BodyKind, RawTrack, SourceFormat};
 use hirl_scene::{
@@ -67,6 +66,90 @@ fn flaw() -> impl Strategy<Value = Flaw> {
         })
 }
 
+/// The still scene of `zone` with 1 mm of noise from `noise_seed` and `flaws`, read and
+/// extracted: no event, the initial zone and every object where it rests.
+fn still_scene_is_read_as_still(flaws: &[Flaw], zone: usize, noise_seed: u64) -> Result<(), TestCaseError> {
+    let scene = Scene::lab();
+    let zone = Zone::ALL[zone];
+    let person = scene.way_point(zone);
+    let rest = rest_positions(&scene);
+    let mut truth: Vec<Point3> = rest.iter().map(|r| r.2).collect();
+    truth.push(Point3::new(person.x, person.y, 1.0));
+    // 1 mm of deterministic noise
+    let mut x = noise_seed | 1;
+    let mut noise = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.0035
+    };
+    let mut tracks: Vec<Vec<Option<Point3>>> = truth
+        .iter()
+        .map(|p| {
+            (0..FRAMES)
+                .map(|_| Some(Point3::new(p.x + noise(), p.y + noise(), p.z + noise())))
+                .collect()
+        })
+        .collect();
+    for f in flaws {
+        for k in f.frame..(f.frame + f.len).min(FRAMES) {
+            let s = &mut tracks[f.body][k];
+            *s = if f.dropout {
+                None
+            } else {
+                s.map(|p| Point3::new(p.x + f.offset.0, p.y + f.offset.1, p.z + f.offset.2))
+            };
+        }
+    }
+    // a body must be seen at least once
+    for t in tracks.iter_mut() {
+        if t.iter().all(Option::is_none) {
+            t[0] = Some(Point3::new(0.0, 0.0, 0.0));
+        }
+    }
+    let names: Vec<String> = scene
+        .objects()
+        .iter()
+        .map(|o| o.body().to_owned())
+        .chain(std::iter::once("Hip".to_owned()))
+        .collect();
+    let raw = RawRecording {
+        format: SourceFormat::MotiveCsv {
+            version: "1.23".into(),
+            rotation: "Quaternion".into(),
+        },
+        take: None,
+        rate_hz: 120.0,
+        up: UpAxis::Y,
+        times: (0..FRAMES).map(|f| f as f64 / 120.0).collect(),
+        tracks: names
+            .iter()
+            .zip(&tracks)
+            .enumerate()
+            .map(|(i, (name, t))| RawTrack {
+                name: name.clone(),
+                kind: BodyKind::RigidBody,
+                column: 3 + 8 * i,
+                positions: t
+                    .iter()
+                    .map(|p| p.map(|p| scene.capture().from_scene(p, UpAxis::Y)))
+                    .collect(),
+            })
+            .collect(),
+        warnings: Vec::new(),
+    };
+    // an all-missing body was given one sample at the origin: skip those cases
+    prop_assume!(tracks.iter().all(|t| t.iter().flatten().all(|p| p.z > 0.1)));
+    let rec = Recording::from_raw(&scene, raw, &ReadParams::default()).unwrap();
+    let seq = extract(&scene, &rec, &ExtractParams::default()).unwrap();
+    prop_assert!(seq.events.is_empty(), "{:?}", seq.events);
+    prop_assert_eq!(seq.initial.zone(), zone);
+    for (o, l, _) in &rest {
+        prop_assert_eq!(seq.initial.location(*o), *l);
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
 
@@ -76,76 +159,69 @@ proptest! {
         zone in 0usize..4,
         noise_seed in any::<u64>(),
     ) {
-        let scene = Scene::lab();
-        let zone = Zone::ALL[zone];
-        let person = scene.way_point(zone);
-        let rest = rest_positions(&scene);
-        let mut truth: Vec<Point3> = rest.iter().map(|r| r.2).collect();
-        truth.push(Point3::new(person.x, person.y, 1.0));
-        // 1 mm of deterministic noise
-        let mut x = noise_seed | 1;
-        let mut noise = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.0035
-        };
-        let mut tracks: Vec<Vec<Option<Point3>>> = truth
-            .iter()
-            .map(|p| (0..FRAMES).map(|_| Some(Point3::new(p.x + noise(), p.y + noise(), p.z + noise()))).collect())
-            .collect();
-        for f in &flaws {
-            for k in f.frame..(f.frame + f.len).min(FRAMES) {
-                let s = &mut tracks[f.body][k];
-                *s = if f.dropout {
-                    None
-                } else {
-                    s.map(|p| Point3::new(p.x + f.offset.0, p.y + f.offset.1, p.z + f.offset.2))
-                };
-            }
-        }
-        // a body must be seen at least once
-        for t in tracks.iter_mut() {
-            if t.iter().all(Option::is_none) {
-                t[0] = Some(Point3::new(0.0, 0.0, 0.0));
-            }
-        }
-        let names: Vec<String> = scene
-            .objects()
-            .iter()
-            .map(|o| o.body().to_owned())
-            .chain(std::iter::once("Hip".to_owned()))
-            .collect();
-        let raw = RawRecording {
-            format: SourceFormat::MotiveCsv { version: "1.23".into(), rotation: "Quaternion".into() },
-            take: None,
-            rate_hz: 120.0,
-            up: UpAxis::Y,
-            times: (0..FRAMES).map(|f| f as f64 / 120.0).collect(),
-            tracks: names
-                .iter()
-                .zip(&tracks)
-                .enumerate()
-                .map(|(i, (name, t))| RawTrack {
-                    name: name.clone(),
-                    kind: BodyKind::RigidBody,
-                    column: 3 + 8 * i,
-                    positions: t
-                        .iter()
-                        .map(|p| p.map(|p| scene.capture().from_scene(p, UpAxis::Y)))
-                        .collect(),
-                })
-                .collect(),
-            warnings: Vec::new(),
-        };
-        // an all-missing body was given one sample at the origin: skip those cases
-        prop_assume!(tracks.iter().all(|t| t.iter().flatten().all(|p| p.z > 0.1)));
-        let rec = Recording::from_raw(&scene, raw, &ReadParams::default()).unwrap();
-        let seq = extract(&scene, &rec, &ExtractParams::default()).unwrap();
-        prop_assert!(seq.events.is_empty(), "{:?}", seq.events);
-        prop_assert_eq!(seq.initial.zone(), zone);
-        for (o, l, _) in &rest {
-            prop_assert_eq!(seq.initial.location(*o), *l);
+        still_scene_is_read_as_still(&flaws, zone, noise_seed)?;
+    }
+}
+
+/// Inputs the property failed on, each with one kind of flaw near the threshold of a rule.
+#[test]
+fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
+    let displaced = |body, frame, len, offset| Flaw {
+        body,
+        frame,
+        len,
+        offset,
+        dropout: false,
+    };
+    let dropout = |body, frame, len| Flaw {
+        body,
+        frame,
+        len,
+        offset: (0.0, 0.0, 0.0),
+        dropout: true,
+    };
+    let cases: [(&str, Vec<Flaw>, u64); 5] = [
+        (
+            // two samples 12 frames before the end moved by about as much as a sample may
+            // move from the one before: the jump away passes, the jump back does not
+            "two samples at the jump threshold before the end",
+            vec![displaced(6, 587, 2, (0.033, -0.037, 0.037))],
+            14704221916821970226,
+        ),
+        (
+            "three samples at the jump threshold before the end",
+            vec![displaced(
+                2,
+                587,
+                3,
+                (-0.023675747928947107, 0.04631766234997531, -0.03363122873502859),
+            )],
+            17677517759755395700,
+        ),
+        (
+            "three samples at the jump threshold after the first",
+            vec![displaced(6, 1, 3, (0.05556498534030948, 0.022722234295630313, 0.0))],
+            2755809553012781728,
+        ),
+        (
+            // the noise next to a long gap of a body at rest once bent the fill by 6 mm
+            "a dropout of 0.37 s",
+            vec![dropout(4, 21, 44)],
+            15184271257703196404,
+        ),
+        (
+            // after a gap, two displaced samples and then one in place: the pair is the spike
+            "a displaced pair after a gap before the last sample",
+            vec![
+                displaced(0, 596, 3, (0.0, 0.0, -0.07554434966010551)),
+                dropout(0, 560, 37),
+            ],
+            0,
+        ),
+    ];
+    for (what, flaws, noise_seed) in cases {
+        if let Err(e) = still_scene_is_read_as_still(&flaws, 0, noise_seed) {
+            panic!("{what}: {e}");
         }
     }
 }

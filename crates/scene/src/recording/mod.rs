@@ -226,6 +226,11 @@ pub struct ReadParams {
     pub spike_s: f64,
     /// Largest distance of tracked furniture from the scene's placement before a warning.
     pub furniture_tolerance: f64,
+    /// Speed, metres per second, below which one side of a gap counts as still when the
+    /// gap is filled: its velocity is taken as 0 instead of the one its samples estimate,
+    /// so that marker noise next to the gap of a body at rest does not bend the fill into
+    /// a bulge of millimetres to centimetres.
+    pub still_speed: f64,
 }
 
 impl Default for ReadParams {
@@ -236,6 +241,7 @@ impl Default for ReadParams {
             jump_slack: 0.02,
             spike_s: 0.1,
             furniture_tolerance: 0.1,
+            still_speed: 0.1,
         }
     }
 }
@@ -252,6 +258,7 @@ impl ReadParams {
             ("jump_slack", self.jump_slack),
             ("spike_s", self.spike_s),
             ("furniture_tolerance", self.furniture_tolerance),
+            ("still_speed", self.still_speed),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(SceneError::Parameter {
@@ -464,7 +471,10 @@ impl Recording {
 /// between them. A group of consecutive short pieces (at most `spike_s` worth of samples in
 /// all) that is inconsistent with a neighbouring piece, while its two neighbours are
 /// consistent with each other (or it has only one), is a spike: dropped, with a warning, and
-/// left to the gap filling. Inconsistent pieces that remain are a teleport.
+/// left to the gap filling. At the ends of a track, where a short piece has a long piece on
+/// one side only, the few samples of the long piece next to it are the spike instead when
+/// they are off the short piece's motion and the long piece comes back to it right after
+/// them. Inconsistent pieces that remain are a teleport.
 fn drop_spikes(
     name: &str,
     positions: &mut [Option<Point3>],
@@ -520,7 +530,8 @@ fn drop_spikes(
     // Whatever the long pieces say, a short piece entered and left by jumps (pieces split
     // only there or at gaps) is a spike when it is no longer than one of its neighbours and
     // their samples on either side of it are close enough to be consecutive (the track left
-    // and came back), or when it ends the track right after a jump from a longer piece. (The
+    // and came back), or when it ends the track right after a jump from a long piece whose
+    // samples next to it it disagrees with. (The
     // tests against long pieces allow more the farther away those are, and miss such samples
     // near either end of a track.)
     let spike_by_neighbours = |pieces: &[(usize, usize, usize)], i: usize| {
@@ -532,17 +543,83 @@ fn drop_spikes(
                     && samples <= p.2.max(q.2)
                     && at(positions, p.1).distance(at(positions, q.0)) <= allowed(p.1, q.0)
             }
-            (Some(p), None) => p.1 + 1 == first && samples < p.2,
-            (None, Some(&q)) => last + 1 == q.0 && samples < q.2,
+            (Some(p), None) => p.1 + 1 == first && p.2 > max_run && !agree(positions, (p.0, p.1), (first, last)),
+            (None, Some(&q)) => last + 1 == q.0 && q.2 > max_run && !agree(positions, (first, last), (q.0, q.1)),
             (None, None) => false,
         }
     };
+    // A short piece at an end of the track, entered from a long piece by a jump, where the
+    // long piece's few samples next to the jump (at most `spike_s` worth) are off the
+    // short piece's motion by more than `jump_slack` and the sample beyond them is on it:
+    // the track returns to the short piece, so those few samples are the spike (their
+    // jump away stayed under the threshold, the jump back did not), not the short piece.
+    let edge_spike = |pieces: &[(usize, usize, usize)], i: usize| -> Option<(usize, usize)> {
+        let (first, last, _) = pieces[i];
+        let (long, toward_end) = if i + 1 == pieces.len() && i > 0 {
+            (pieces[i - 1], false)
+        } else if i == 0 && pieces.len() > 1 {
+            (pieces[1], true)
+        } else {
+            return None;
+        };
+        let adjacent = if toward_end {
+            last + 1 == long.0
+        } else {
+            long.1 + 1 == first
+        };
+        if !adjacent || long.2 <= max_run {
+            return None;
+        }
+        // the short piece's motion, from its samples next to the long piece
+        let mine: Vec<usize> = if toward_end {
+            (first..=last).rev().collect()
+        } else {
+            (first..=last).collect()
+        };
+        let near = anchor(positions, mine.iter().copied().take(ANCHOR));
+        let velocity = if mine.len() >= 2 * ANCHOR {
+            let far = anchor(positions, mine.iter().copied().skip(ANCHOR).take(ANCHOR));
+            let dt = times[far.0] - times[near.0];
+            [
+                (far.1.x - near.1.x) / dt,
+                (far.1.y - near.1.y) / dt,
+                (far.1.z - near.1.z) / dt,
+            ]
+        } else {
+            [0.0; 3]
+        };
+        let on_motion = |k: usize| {
+            let h = times[k] - times[near.0];
+            let pred = Point3::new(
+                near.1.x + velocity[0] * h,
+                near.1.y + velocity[1] * h,
+                near.1.z + velocity[2] * h,
+            );
+            at(positions, k).distance(pred) <= params.jump_slack
+        };
+        let most = max_run.min(long.2.saturating_sub(ANCHOR));
+        let edge = |d: usize| if toward_end { long.0 + d } else { long.1 - d };
+        let d = (0..=most).find(|&d| on_motion(edge(d)))?;
+        (d > 0).then(|| {
+            if toward_end {
+                (long.0, long.0 + d - 1)
+            } else {
+                (long.1 + 1 - d, long.1)
+            }
+        })
+    };
     let mut dropped: Vec<usize> = Vec::new();
+    // samples at the edge of a long piece found to be a spike, as (piece, first, last)
+    let mut edges: Vec<(usize, usize, usize)> = Vec::new();
     // per short piece tested against one long piece's extrapolated motion: its largest
     // distance from the prediction over the tolerance there
     let mut score: Vec<Option<f64>> = vec![None; pieces.len()];
     for i in 0..pieces.len() {
         if pieces[i].2 > max_run {
+            continue;
+        }
+        if let Some((first, last)) = edge_spike(&pieces, i) {
+            edges.push((if first > pieces[i].1 { i + 1 } else { i - 1 }, first, last));
             continue;
         }
         if spike_by_neighbours(&pieces, i) {
@@ -661,6 +738,28 @@ fn drop_spikes(
             frames: samples,
             distance,
         });
+    }
+    for &(k, first, last) in &edges {
+        let distance = (first..=last)
+            .filter_map(|f| positions[f])
+            .map(|p| p.distance(at(positions, if first == pieces[k].0 { last + 1 } else { pieces[k].0 })))
+            .fold(0.0, f64::max);
+        warnings.push(Warning::Spike {
+            body: name.to_owned(),
+            frame: first,
+            frames: last + 1 - first,
+            distance,
+        });
+        for s in positions.iter_mut().take(last + 1).skip(first) {
+            *s = None;
+        }
+        let piece = &mut pieces[k];
+        if first == piece.0 {
+            piece.0 = last + 1;
+        } else {
+            piece.1 = first - 1;
+        }
+        piece.2 -= last + 1 - first;
     }
     for &i in dropped.iter().rev() {
         let (first, last, _) = pieces[i];
@@ -808,9 +907,14 @@ fn fill_gaps(
                     runs.iter()
                         .all(|r| r.len() == EDGE && r.iter().all(|k| positions[*k].is_some()))
                 };
-                // d/dk at the first of three equally spaced anchors k0, k0 + h, k0 + 2h
+                // d/dk at the first of three equally spaced anchors k0, k0 + h, k0 + 2h; 0
+                // where the outer anchors are closer than `still_speed` allows over their
+                // distance in time (the side is at rest)
                 let velocity = |runs: &[Vec<usize>]| {
-                    let [(k0, p0), (k1, p1), (_, p2)] = [0, 1, 2].map(|j| anchor(&positions, runs[j].iter().copied()));
+                    let [(k0, p0), (k1, p1), (k2, p2)] = [0, 1, 2].map(|j| anchor(&positions, runs[j].iter().copied()));
+                    if p0.distance(p2) < params.still_speed * k0.abs_diff(k2) as f64 / rate_hz {
+                        return [0.0; 3];
+                    }
                     let h = k1 as f64 - k0 as f64;
                     let d = |x0: f64, x1: f64, x2: f64| (-3.0 * x0 + 4.0 * x1 - x2) / (2.0 * h);
                     [d(p0.x, p1.x, p2.x), d(p0.y, p1.y, p2.y), d(p0.z, p1.z, p2.z)]
@@ -990,6 +1094,45 @@ mod tests {
     }
 
     #[test]
+    fn a_gap_of_a_body_at_rest_is_filled_without_a_bulge() {
+        // at rest with ±2 mm of noise; the noise on either side of a 0.4 s gap reads as a
+        // slow drift, which a curve through it would carry far into the gap
+        let params = ReadParams::default();
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut noise = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.004
+        };
+        let mut v: Vec<Option<Point3>> = (0..200).map(|_| Some(Point3::new(noise(), noise(), noise()))).collect();
+        // a drift of 2 mm across the runs on each side, within the noise
+        for (f, s) in v.iter_mut().enumerate() {
+            if let Some(p) = s {
+                let drift = if f < 100 { -0.002 } else { 0.002 } * (1.0 - (f as f64 - 100.0).abs() / 100.0);
+                p.z += drift;
+            }
+        }
+        for s in v.iter_mut().take(124).skip(76) {
+            *s = None;
+        }
+        let worst = |still_speed: f64| {
+            let p = ReadParams {
+                still_speed,
+                ..params.clone()
+            };
+            let t = fill_gaps("b", v.clone(), 120.0, &p, &mut Vec::new()).unwrap();
+            t.positions()[76..124]
+                .iter()
+                .map(|q| q.distance(Point3::new(0.0, 0.0, 0.0)))
+                .fold(0.0, f64::max)
+        };
+        let (flat, curved) = (worst(params.still_speed), worst(0.0));
+        assert!(flat < 0.004, "{flat}");
+        assert!(curved > 0.005, "without the rule the fill bulges: {curved}");
+    }
+
+    #[test]
     fn a_gap_on_a_curved_walk_follows_the_curve_not_its_chord() {
         // a walk at 1 m/s on a circle of radius 1 m, 0.4 s (48 frames) unseen
         let params = ReadParams::default();
@@ -1023,5 +1166,8 @@ mod tests {
         p.max_speed = 1.0;
         p.max_gap_s = f64::NAN;
         assert!(p.check().unwrap_err().to_string().contains("max_gap_s"));
+        p.max_gap_s = 0.5;
+        p.still_speed = -0.1;
+        assert!(p.check().unwrap_err().to_string().contains("still_speed"));
     }
 }

@@ -1236,13 +1236,18 @@ mod tests {
         b.build().unwrap()
     }
 
-    #[test]
-    fn initial_values_of_blocks_are_the_means_over_their_states() {
+    /// The corridor, the option to 2 (γ = 0.9) and the blocks {0, 1}, {2, 3}, {4}.
+    fn corridor_with_blocks() -> (FiniteMdp, OptionSet, Partition) {
         let mdp = corridor();
         let goals = StateSet::from_states(5, [StateId(2)]).unwrap();
         let options = OptionSet::to_subgoals(&mdp, &goals, &SubgoalOptions::new(0.9)).unwrap();
-        // blocks {0, 1}, {2, 3}, {4}
         let partition = Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+        (mdp, options, partition)
+    }
+
+    #[test]
+    fn initial_values_of_blocks_are_the_means_over_their_states() {
+        let (mdp, options, partition) = corridor_with_blocks();
         let params = PartitionLearning {
             gamma: 0.9,
             ..PartitionLearning::default()
@@ -1287,10 +1292,7 @@ mod tests {
 
     #[test]
     fn refined_pieces_start_from_their_parent_or_from_their_states() {
-        let mdp = corridor();
-        let goals = StateSet::from_states(5, [StateId(2)]).unwrap();
-        let options = OptionSet::to_subgoals(&mdp, &goals, &SubgoalOptions::new(0.9)).unwrap();
-        let partition = Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+        let (mdp, options, partition) = corridor_with_blocks();
         let right = Choice::Primitive(ActionId(0));
         let left = Choice::Primitive(ActionId(1));
         let d = options.dynamics(&mdp, true).unwrap();
@@ -1331,10 +1333,7 @@ mod tests {
 
     #[test]
     fn a_disagreement_the_stability_set_cannot_resolve_tightens_the_block_when_asked() {
-        let mdp = corridor();
-        let goals = StateSet::from_states(5, [StateId(2)]).unwrap();
-        let options = OptionSet::to_subgoals(&mdp, &goals, &SubgoalOptions::new(0.9)).unwrap();
-        let partition = Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+        let (mdp, options, partition) = corridor_with_blocks();
         let run = |tighten| {
             // δ = 1 lets "right" from 0 (into {0, 1}) and from 1 (out of it) share a block,
             // ε = 1 the option to 2 from 0 (two steps) and from 1 (one step)

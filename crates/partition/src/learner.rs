@@ -50,7 +50,7 @@ use crate::refine::TRANSITION_TOLERANCE;
 use crate::stability::REWARD_TOLERANCE;
 use crate::theorems::{Theorem2, Theorem3, theorem2, theorem2_bound, theorem3};
 use hirl_mdp::{
-    ActionId, BlockId, Choice, LearningRate, Mdp, MdpError, OptionId, Partition, Policy, StateId, StateSet,
+    ActionId, BlockId, Choice, LearningRate, Mdp, MdpError, OptionId, Partition, Policy, QLearning, StateId, StateSet,
     Termination, sample_from, step,
 };
 use rand::{Rng, RngExt};
@@ -183,22 +183,20 @@ impl PartitionLearning {
             1.0 - f64::EPSILON,
             "must be in (0, 1)",
         )?;
-        self.learning_rate.check()?;
-        check_range("exploration", self.exploration, 0.0, 1.0, "must be in [0, 1]")?;
-        if self.max_steps == 0 {
-            return Err(PartitionError::InvalidParameter {
-                name: "max_steps",
-                value: 0.0,
-                expected: "must be >= 1",
-            });
-        }
-        if !self.initial_q.is_finite() {
-            return Err(PartitionError::InvalidParameter {
-                name: "initial_q",
-                value: self.initial_q,
-                expected: "must be finite",
-            });
-        }
+        // learning rate, exploration, step cap and initial value as Q-learning has them
+        let q_learning = QLearning {
+            gamma: self.gamma,
+            learning_rate: self.learning_rate,
+            exploration: self.exploration,
+            max_steps: self.max_steps,
+            initial_q: self.initial_q,
+        };
+        q_learning.check().map_err(|e| match e {
+            MdpError::InvalidParameter { name, value, expected } => {
+                PartitionError::InvalidParameter { name, value, expected }
+            }
+            e => e.into(),
+        })?;
         check_non_negative("epsilon_p", self.epsilon_p)?;
         if self.min_visits == 0 {
             return Err(PartitionError::InvalidParameter {

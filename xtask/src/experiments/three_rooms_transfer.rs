@@ -22,8 +22,9 @@
 //! `initial_q` (`model` or a number), the partition's `delta`, `epsilon` and
 //! `epsilon_p` (non-negative numbers), `piece_values` (`parent` or `states`, see
 //! [`PieceValues`]) and `subgoal_hands` (`discovered`: options to the discovered states;
-//! `all`: to their places with each of the four hands) and `tighten` (`0` or `1`, see
-//! `PartitionLearning::tighten`), for example
+//! `all`: to their places with each of the four hands), `tighten` (`0` or `1`, see
+//! `PartitionLearning::tighten`) and `alpha_exponent` (in `(0.5, 1]`: step sizes `1/n^ω`
+//! per entry instead of the constant, for all three learners), for example
 //! `THREE_ROOMS_TRANSFER_TRIAL=tasks=20,seeds=3,episodes=3000,initial_q=model`; the pairs
 //! are recorded in `config.json` (`trial`). The reported figures use none.
 
@@ -117,6 +118,9 @@ pub(crate) enum SubgoalHands {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub(crate) struct LearnerSettings {
     learning_rate: f64,
+    /// With `Some(ω)`, the step size of an entry's n-th update is `1/n^ω` instead of
+    /// `learning_rate` (`LearningRate::Visits`).
+    alpha_exponent: Option<f64>,
     exploration: f64,
     initial_q: InitialQ,
     max_steps: usize,
@@ -151,6 +155,7 @@ impl Settings {
             episodes: 10_000,
             learner: LearnerSettings {
                 learning_rate: 0.1,
+                alpha_exponent: None,
                 exploration: 0.1,
                 initial_q: InitialQ::Model,
                 max_steps: 2000,
@@ -220,6 +225,12 @@ impl Settings {
                         v => bail!("trial setting tighten must be 0 or 1, not {v:?}"),
                     }
                 }
+                "alpha_exponent" => {
+                    self.learner.alpha_exponent = match value.parse::<f64>() {
+                        Ok(x) if x > 0.5 && x <= 1.0 => Some(x),
+                        _ => bail!("trial setting alpha_exponent must be in (0.5, 1], not {value:?}"),
+                    }
+                }
                 "tasks" => self.tasks = count()?,
                 "seeds" => self.seeds = count()?,
                 "episodes" => self.episodes = count()?,
@@ -234,7 +245,7 @@ impl Settings {
                 }
                 _ => bail!(
                     "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p, \
-                     piece_values, subgoal_hands, tighten)"
+                     piece_values, subgoal_hands, tighten, alpha_exponent)"
                 ),
             }
         }
@@ -500,7 +511,7 @@ fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop:
 fn q_params(settings: &Settings) -> QLearning {
     QLearning {
         gamma: settings.gamma,
-        learning_rate: LearningRate::Constant(settings.learner.learning_rate),
+        learning_rate: learning_rate(settings),
         exploration: settings.learner.exploration,
         max_steps: settings.learner.max_steps,
         initial_q: constant_q(settings),
@@ -718,11 +729,19 @@ fn run_options(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunResul
     Ok(tr.finish(t, settings, seed, "options", q.total_steps()))
 }
 
+/// The step size of the three learners.
+fn learning_rate(settings: &Settings) -> LearningRate {
+    match settings.learner.alpha_exponent {
+        Some(exponent) => LearningRate::Visits { exponent },
+        None => LearningRate::Constant(settings.learner.learning_rate),
+    }
+}
+
 fn partition_params(settings: &Settings) -> PartitionLearning {
     let ps = settings.partition;
     PartitionLearning {
         gamma: settings.gamma,
-        learning_rate: LearningRate::Constant(settings.learner.learning_rate),
+        learning_rate: learning_rate(settings),
         exploration: settings.learner.exploration,
         explore: ps.explore,
         max_steps: settings.learner.max_steps,
@@ -947,6 +966,28 @@ struct LearnerSummary {
     steps_quartiles: [Option<f64>; 2],
     total_steps_median: f64,
     final_normalised_value_mean: f64,
+    /// Runs whose last evaluation is near-optimal.
+    near_optimal_at_end: usize,
+    /// Over the runs that became near-optimal, the mean share of the evaluations after the
+    /// first near-optimal one that are near-optimal too (how steadily the greedy policy
+    /// stays there once it got there; `None` when no run did).
+    near_optimal_share_after: Option<f64>,
+}
+
+/// Of a learning curve and the value a near-optimal policy reaches: whether the last
+/// evaluation is near-optimal, and the share of the evaluations after the first
+/// near-optimal one that are too (1 when it is the last; `None` when there is none).
+fn steadiness(curve: &[(u64, f64)], floor: f64) -> (bool, Option<f64>) {
+    let at_end = curve.last().is_some_and(|&(_, v)| v >= floor);
+    let share = curve.iter().position(|&(_, v)| v >= floor).map(|first| {
+        let later = &curve[first + 1..];
+        if later.is_empty() {
+            1.0
+        } else {
+            later.iter().filter(|&&(_, v)| v >= floor).count() as f64 / later.len() as f64
+        }
+    });
+    (at_end, share)
 }
 
 fn summarise(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings) -> LearnerSummary {
@@ -959,7 +1000,17 @@ fn summarise(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings) -> Lea
         .map(|r| (r.final_value_start - v_min) / (tasks[r.task].optimal_value_start - v_min))
         .sum::<f64>()
         / runs.len().max(1) as f64;
+    let floor = |r: &RunResult| {
+        let v_star = tasks[r.task].optimal_value_start;
+        v_star - settings.near_optimal_fraction * (v_star - v_min)
+    };
+    let steady: Vec<(bool, Option<f64>)> = runs.iter().map(|r| steadiness(&r.curve, floor(r))).collect();
+    let near_optimal_at_end = steady.iter().filter(|s| s.0).count();
+    let shares: Vec<f64> = steady.iter().filter_map(|s| s.1).collect();
+    let near_optimal_share_after = (!shares.is_empty()).then(|| shares.iter().sum::<f64>() / shares.len() as f64);
     LearnerSummary {
+        near_optimal_at_end,
+        near_optimal_share_after,
         runs: runs.len(),
         reached: steps.iter().filter(|s| s.is_some()).count(),
         steps_median: median_steps(&steps),
@@ -1148,12 +1199,12 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     )?;
     writeln!(
         r,
-        "| learner | runs near-optimal | median steps | quartiles | median steps taken | mean final normalised value | paper |\n| --- | --- | --- | --- | --- | --- | --- |"
+        "| learner | runs near-optimal | median steps | quartiles | median steps taken | mean final normalised value | near-optimal at the end | share of later evaluations near-optimal | paper |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
     for (l, s) in summaries.iter().enumerate() {
         writeln!(
             r,
-            "| {} | {} / {} | {} | {} – {} | {} | {} | — |",
+            "| {} | {} / {} | {} | {} – {} | {} | {} | {} / {} | {} | — |",
             names[l],
             s.reached,
             s.runs,
@@ -1161,7 +1212,10 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             opt(s.steps_quartiles[0]),
             opt(s.steps_quartiles[1]),
             num(s.total_steps_median),
-            num(s.final_normalised_value_mean)
+            num(s.final_normalised_value_mean),
+            s.near_optimal_at_end,
+            s.runs,
+            s.near_optimal_share_after.map_or("—".into(), num)
         )?;
     }
     writeln!(r, "\n| quantity | measured | goal / paper |\n| --- | --- | --- |")?;
@@ -1259,6 +1313,18 @@ mod tests {
     }
 
     #[test]
+    fn steadiness_counts_the_evaluations_after_the_first_near_optimal_one() {
+        let curve = [(10, -50.0), (20, -9.0), (30, -30.0), (40, -8.0), (50, -40.0)];
+        // near-optimal first at 20; of the three evaluations after it only the one at 40 is
+        let (at_end, share) = steadiness(&curve, -10.0);
+        assert!(!at_end);
+        assert!((share.unwrap() - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(steadiness(&curve[..2], -10.0), (true, Some(1.0)));
+        assert_eq!(steadiness(&curve[..1], -10.0), (false, None));
+        assert_eq!(steadiness(&[], -10.0), (false, None));
+    }
+
+    #[test]
     fn unreached_runs_count_as_infinite_in_the_median() {
         assert_eq!(median_steps(&[Some(10), Some(30), None]), Some(30.0));
         assert_eq!(median_steps(&[Some(10), None, None]), None);
@@ -1309,7 +1375,12 @@ mod tests {
         assert_eq!(v.partition.piece_values, PieceValues::States);
         assert_eq!(v.subgoal_hands, SubgoalHands::All);
         assert!(v.partition.tighten);
+        assert_eq!(Settings::full(0).learner.alpha_exponent, None);
+        let a = Settings::full(0).with_trial("alpha_exponent=0.6").unwrap();
+        assert_eq!(a.learner.alpha_exponent, Some(0.6));
+        assert_eq!(learning_rate(&a), LearningRate::Visits { exponent: 0.6 });
         for bad in [
+            "alpha_exponent=0.5",
             "tighten=yes",
             "piece_values=own",
             "subgoal_hands=2",

@@ -60,6 +60,9 @@ struct PairResult {
     optimal_action_fraction: f64,
     terms: usize,
     stationary: bool,
+    /// Per hallway (in `hallways` order): its count `C(s)` and the largest count of the
+    /// other cells of its corridor.
+    hallway_counts: Vec<[f64; 2]>,
 }
 
 #[derive(Serialize)]
@@ -73,6 +76,10 @@ struct Metrics {
     hallways_found_corridor: Vec<[u16; 2]>,
     subgoals_outside_corridors: Vec<[u16; 2]>,
     betweenness_hallways: Vec<f64>,
+    /// (pair, hallway) cases where a neighbouring corridor cell has a larger count than
+    /// the hallway, of `hallway_cases`.
+    hallways_below_a_neighbour: usize,
+    hallway_cases: usize,
     pairs: Vec<PairResult>,
 }
 
@@ -151,6 +158,15 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         for c in &cells {
             *frequency.entry(rc(*c)).or_default() += 1;
         }
+        let count = |c: Cell| world.state_of_cell(c).map_or(0.0, |s| found.counts[s.index()]);
+        let hallway_counts = hallways
+            .iter()
+            .zip(&corridors)
+            .map(|(&h, cor)| {
+                let next = cor.iter().filter(|&&c| c != h).map(|&c| count(c)).fold(0.0, f64::max);
+                [count(h), next]
+            })
+            .collect();
         if first_ratios.is_none() {
             first_ratios = Some((world.clone(), found.clone()));
         }
@@ -172,6 +188,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             optimal_action_fraction: learned.optimal_action_fraction,
             terms: found.steps,
             stationary: found.stationary,
+            hallway_counts,
         });
     }
     let subgoals: Vec<[u16; 2]> = frequency.keys().copied().collect();
@@ -256,6 +273,12 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         )?;
     }
 
+    let hallway_cases = pairs.iter().map(|p| p.hallway_counts.len()).sum();
+    let hallways_below_a_neighbour = pairs
+        .iter()
+        .flat_map(|p| &p.hallway_counts)
+        .filter(|c| c[1] > c[0])
+        .count();
     let metrics = Metrics {
         hallways: hallways.iter().map(|&h| rc(h)).collect(),
         subgoals: subgoals.clone(),
@@ -265,6 +288,8 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         hallways_found_corridor: found_corridor.clone(),
         subgoals_outside_corridors: outside.clone(),
         betweenness_hallways: betweenness_hallways.clone(),
+        hallways_below_a_neighbour,
+        hallway_cases,
         pairs,
     };
     ctx.write_json("metrics.json", &metrics)?;
@@ -319,6 +344,11 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             .collect::<Vec<_>>()
             .join(", ")
     )?;
+    writeln!(
+        r,
+        "| hallways whose count C(s) is below that of a cell next to them in the corridor, over pairs × hallways | — | {} of {} |",
+        hallways_below_a_neighbour, hallway_cases
+    )?;
     writeln!(r, "\nPer pair:\n")?;
     writeln!(
         r,
@@ -363,7 +393,8 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         r,
         "With four moves a hallway and its two neighbours form a three-cell corridor that every path between two \
          rooms crosses. Under slips the cell where the paths *enter* the corridor collects the paths that slip back \
-         and return (C(s) counts arrivals, eq. 5), so the jump of the count falls on the corridor's entry on the side \
+         and return (C(s) counts arrivals, eq. 5; in {} of {} (pair, hallway) cases a cell next to the hallway has \
+         the larger count), so the jump of the count falls on the corridor's entry on the side \
          the paths come from rather than on the hallway cell: {} of the four hallways are subgoals themselves, {} \
          have a subgoal in their corridor. Betweenness, which counts shortest paths on the move graph and ignores \
          the policy, has the same geometry: the corridor's ends also carry paths inside their rooms and are its local \
@@ -371,6 +402,8 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
          subgoal, and cells where a policy's paths converge before the goal are (as in the two-room world). The \
          count sums of every pair stopped at n = {} terms (|S|, eq. 5; stationary: {}), the slow tail of slippery \
          paths being still above the tolerance there.\n",
+        hallways_below_a_neighbour,
+        hallway_cases,
         found_exact.len(),
         found_corridor.len(),
         metrics.pairs.iter().map(|p| p.terms).max().unwrap_or(0),

@@ -23,8 +23,9 @@
 //! `epsilon_p` (non-negative numbers), `piece_values` (`parent` or `states`, see
 //! [`PieceValues`]) and `subgoal_hands` (`discovered`: options to the discovered states;
 //! `all`: to their places with each of the four hands), `tighten` (`0` or `1`, see
-//! `PartitionLearning::tighten`) and `alpha_exponent` (in `(0.5, 1]`: step sizes `1/n^ω`
-//! per entry instead of the constant, for all three learners), for example
+//! `PartitionLearning::tighten`), `learning_rate` (the constant step size of all three
+//! learners) and `alpha_exponent` (in `(0.5, 1]`: step sizes `1/n^ω` per entry instead of
+//! the constant, for all three), for example
 //! `THREE_ROOMS_TRANSFER_TRIAL=tasks=20,seeds=3,episodes=3000,initial_q=model`; the pairs
 //! are recorded in `config.json` (`trial`). The reported figures use none.
 
@@ -225,6 +226,12 @@ impl Settings {
                         v => bail!("trial setting tighten must be 0 or 1, not {v:?}"),
                     }
                 }
+                "learning_rate" => {
+                    self.learner.learning_rate = match value.parse::<f64>() {
+                        Ok(x) if x > 0.0 && x <= 1.0 => x,
+                        _ => bail!("trial setting learning_rate must be in (0, 1], not {value:?}"),
+                    }
+                }
                 "alpha_exponent" => {
                     self.learner.alpha_exponent = match value.parse::<f64>() {
                         Ok(x) if x > 0.5 && x <= 1.0 => Some(x),
@@ -245,7 +252,7 @@ impl Settings {
                 }
                 _ => bail!(
                     "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p, \
-                     piece_values, subgoal_hands, tighten, alpha_exponent)"
+                     piece_values, subgoal_hands, tighten, learning_rate, alpha_exponent)"
                 ),
             }
         }
@@ -1376,11 +1383,15 @@ mod tests {
         assert_eq!(v.subgoal_hands, SubgoalHands::All);
         assert!(v.partition.tighten);
         assert_eq!(Settings::full(0).learner.alpha_exponent, None);
-        let a = Settings::full(0).with_trial("alpha_exponent=0.6").unwrap();
+        let a = Settings::full(0)
+            .with_trial("alpha_exponent=0.6,learning_rate=0.05")
+            .unwrap();
+        assert_eq!(a.learner.learning_rate, 0.05);
         assert_eq!(a.learner.alpha_exponent, Some(0.6));
         assert_eq!(learning_rate(&a), LearningRate::Visits { exponent: 0.6 });
         for bad in [
             "alpha_exponent=0.5",
+            "learning_rate=0",
             "tighten=yes",
             "piece_values=own",
             "subgoal_hands=2",

@@ -156,3 +156,14 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
         })
     }
 }
+
+/// A parameter error of the core crate as this crate's own (the same name, value and
+/// expectation); any other core error wrapped.
+pub(crate) fn as_parameter_error(e: MdpError) -> PartitionError {
+    match e {
+        MdpError::InvalidParameter { name, value, expected } => {
+            PartitionError::InvalidParameter { name, value, expected }
+        }
+        e => e.into(),
+    }
+}

@@ -43,7 +43,7 @@
 
 use crate::abstraction::AbstractSmdp;
 use crate::dynamics::{Dynamics, merge_row};
-use crate::error::{PartitionError, Result, check_non_negative, check_range};
+use crate::error::{PartitionError, Result, as_parameter_error, check_non_negative, check_range};
 use crate::evaluate::{evaluate_choices, expected_value};
 use crate::options::OptionSet;
 use crate::refine::TRANSITION_TOLERANCE;
@@ -51,7 +51,7 @@ use crate::stability::REWARD_TOLERANCE;
 use crate::theorems::{Theorem2, Theorem3, theorem2, theorem2_bound, theorem3};
 use hirl_mdp::{
     ActionId, BlockId, Choice, LearningRate, Mdp, MdpError, OptionId, Partition, Policy, QLearning, StateId, StateSet,
-    Termination, sample_from, step,
+    Termination, learn::finite_initial, sample_from, step,
 };
 use rand::{Rng, RngExt};
 use serde::Serialize;
@@ -191,12 +191,7 @@ impl PartitionLearning {
             max_steps: self.max_steps,
             initial_q: self.initial_q,
         };
-        q_learning.check().map_err(|e| match e {
-            MdpError::InvalidParameter { name, value, expected } => {
-                PartitionError::InvalidParameter { name, value, expected }
-            }
-            e => e.into(),
-        })?;
+        q_learning.check().map_err(as_parameter_error)?;
         check_non_negative("epsilon_p", self.epsilon_p)?;
         if self.min_visits == 0 {
             return Err(PartitionError::InvalidParameter {
@@ -407,16 +402,8 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     ) -> Result<Self> {
         params.check()?;
         let initial = |s: StateId, c: Choice| -> Result<f64> {
-            let v = initial(s, c);
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(PartitionError::InvalidParameter {
-                    name: "initial_q",
-                    value: v,
-                    expected: "must be finite for every available (state, choice)",
-                })
-            }
+            finite_initial(initial(s, c), "must be finite for every available (state, choice)")
+                .map_err(as_parameter_error)
         };
         let block_mean = |b: &[StateId], c: Choice| -> Result<f64> {
             let mut sum = 0.0;
@@ -848,13 +835,12 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         });
     }
 
-    /// Halves the tolerances of block `b` (to 0 below 1/1024) and refines it again;
-    /// returns the number of pieces.
-    fn tighten_block(&mut self, b: usize) -> usize {
+    /// Halves the tolerances of block `b` (to 0 below 1/1024) and refines it again.
+    fn tighten_block(&mut self, b: usize) {
         let half = self.block_scale[b] / 2.0;
         self.block_scale[b] = if half < 1.0 / 1024.0 { 0.0 } else { half };
         self.tightenings += 1;
-        self.refine_locally(b)
+        self.refine_locally(b);
     }
 
     /// A new block holding `states`, with the action set and values of block `parent`.

@@ -67,8 +67,15 @@ impl Visits {
     }
 }
 
-/// `v` when it is finite, else the error naming `initial_q`; `expected` says for what.
-pub(crate) fn finite_initial(v: f64, expected: &'static str) -> Result<f64> {
+/// `v` when it is finite, else [`MdpError::InvalidParameter`] naming `initial_q`;
+/// `expected` says for what (the check of every per-entry initial value of a learner).
+///
+/// ```
+/// use hirl_mdp::learn::finite_initial;
+/// assert_eq!(finite_initial(-1.0, "must be finite").unwrap(), -1.0);
+/// assert!(finite_initial(f64::NAN, "must be finite").is_err());
+/// ```
+pub fn finite_initial(v: f64, expected: &'static str) -> Result<f64> {
     if v.is_finite() {
         Ok(v)
     } else {

@@ -195,49 +195,41 @@ impl Settings {
                     _ => bail!("trial setting {key} must be a positive integer, not {value:?}"),
                 }
             };
-            let non_negative = || -> Result<f64> {
+            // a number for which `ok` holds, `what` saying which
+            let number = |ok: fn(f64) -> bool, what: &str| -> Result<f64> {
                 match value.parse::<f64>() {
-                    Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
-                    _ => bail!("trial setting {key} must be a non-negative number, not {value:?}"),
+                    Ok(x) if ok(x) => Ok(x),
+                    _ => bail!("trial setting {key} must be {what}, not {value:?}"),
                 }
             };
+            let non_negative = || number(|x| x.is_finite() && x >= 0.0, "a non-negative number");
             match key {
                 "delta" => self.partition.delta = non_negative()?,
                 "epsilon" => self.partition.epsilon = non_negative()?,
                 "epsilon_p" => self.partition.epsilon_p = non_negative()?,
                 "piece_values" => {
-                    self.partition.piece_values = match value {
-                        "parent" => PieceValues::Parent,
-                        "states" => PieceValues::States,
-                        v => bail!("trial setting piece_values must be \"parent\" or \"states\", not {v:?}"),
-                    }
+                    self.partition.piece_values = one_of(
+                        key,
+                        value,
+                        &[("parent", PieceValues::Parent), ("states", PieceValues::States)],
+                    )?
                 }
                 "subgoal_hands" => {
-                    self.subgoal_hands = match value {
-                        "discovered" => SubgoalHands::Discovered,
-                        "all" => SubgoalHands::All,
-                        v => bail!("trial setting subgoal_hands must be \"discovered\" or \"all\", not {v:?}"),
-                    }
+                    self.subgoal_hands = one_of(
+                        key,
+                        value,
+                        &[("discovered", SubgoalHands::Discovered), ("all", SubgoalHands::All)],
+                    )?
                 }
                 "tighten" => {
-                    self.partition.tighten = match value {
-                        "0" | "false" => false,
-                        "1" | "true" => true,
-                        v => bail!("trial setting tighten must be 0 or 1, not {v:?}"),
-                    }
+                    self.partition.tighten = one_of(
+                        key,
+                        value,
+                        &[("0", false), ("false", false), ("1", true), ("true", true)],
+                    )?
                 }
-                "learning_rate" => {
-                    self.learner.learning_rate = match value.parse::<f64>() {
-                        Ok(x) if x > 0.0 && x <= 1.0 => x,
-                        _ => bail!("trial setting learning_rate must be in (0, 1], not {value:?}"),
-                    }
-                }
-                "alpha_exponent" => {
-                    self.learner.alpha_exponent = match value.parse::<f64>() {
-                        Ok(x) if x > 0.5 && x <= 1.0 => Some(x),
-                        _ => bail!("trial setting alpha_exponent must be in (0.5, 1], not {value:?}"),
-                    }
-                }
+                "learning_rate" => self.learner.learning_rate = number(|x| x > 0.0 && x <= 1.0, "in (0, 1]")?,
+                "alpha_exponent" => self.learner.alpha_exponent = Some(number(|x| x > 0.5 && x <= 1.0, "in (0.5, 1]")?),
                 "tasks" => self.tasks = count()?,
                 "seeds" => self.seeds = count()?,
                 "episodes" => self.episodes = count()?,
@@ -258,6 +250,18 @@ impl Settings {
         }
         self.trial = Some(spec.to_string());
         Ok(self)
+    }
+}
+
+/// The value `options` pairs with the word `value`, else an error naming trial setting
+/// `key` and the words it takes.
+fn one_of<T: Copy>(key: &str, value: &str, options: &[(&str, T)]) -> Result<T> {
+    match options.iter().find(|(word, _)| *word == value) {
+        Some(&(_, t)) => Ok(t),
+        None => {
+            let words: Vec<&str> = options.iter().map(|(w, _)| *w).collect();
+            bail!("trial setting {key} must be one of {words:?}, not {value:?}")
+        }
     }
 }
 
@@ -366,8 +370,13 @@ fn worst_value(gamma: f64) -> f64 {
 /// The first step count at which the greedy policy's value is within `fraction` of the
 /// optimal value, measured from the worst value: `V − V_min ≥ (1 − fraction)(V* − V_min)`.
 fn near_optimal(curve: &[(u64, f64)], v_star: f64, v_min: f64, fraction: f64) -> Option<u64> {
-    let floor = v_star - fraction * (v_star - v_min);
+    let floor = near_optimal_floor(v_star, v_min, fraction);
     curve.iter().find(|&&(_, v)| v >= floor).map(|&(k, _)| k)
+}
+
+/// The least value a near-optimal policy has: `V* − fraction (V* − V_min)`.
+fn near_optimal_floor(v_star: f64, v_min: f64, fraction: f64) -> f64 {
+    v_star - fraction * (v_star - v_min)
 }
 
 /// Options to `subgoals` and the phase-1 partition of the first task.
@@ -1007,10 +1016,8 @@ fn summarise(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings) -> Lea
         .map(|r| (r.final_value_start - v_min) / (tasks[r.task].optimal_value_start - v_min))
         .sum::<f64>()
         / runs.len().max(1) as f64;
-    let floor = |r: &RunResult| {
-        let v_star = tasks[r.task].optimal_value_start;
-        v_star - settings.near_optimal_fraction * (v_star - v_min)
-    };
+    let floor =
+        |r: &RunResult| near_optimal_floor(tasks[r.task].optimal_value_start, v_min, settings.near_optimal_fraction);
     let steady: Vec<(bool, Option<f64>)> = runs.iter().map(|r| steadiness(&r.curve, floor(r))).collect();
     let near_optimal_at_end = steady.iter().filter(|s| s.0).count();
     let shares: Vec<f64> = steady.iter().filter_map(|s| s.1).collect();

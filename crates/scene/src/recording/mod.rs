@@ -576,27 +576,9 @@ fn drop_spikes(
         } else {
             (first..=last).collect()
         };
-        let near = anchor(positions, mine.iter().copied().take(ANCHOR));
-        let velocity = if mine.len() >= 2 * ANCHOR {
-            let far = anchor(positions, mine.iter().copied().skip(ANCHOR).take(ANCHOR));
-            let dt = times[far.0] - times[near.0];
-            [
-                (far.1.x - near.1.x) / dt,
-                (far.1.y - near.1.y) / dt,
-                (far.1.z - near.1.z) / dt,
-            ]
-        } else {
-            [0.0; 3]
-        };
-        let on_motion = |k: usize| {
-            let h = times[k] - times[near.0];
-            let pred = Point3::new(
-                near.1.x + velocity[0] * h,
-                near.1.y + velocity[1] * h,
-                near.1.z + velocity[2] * h,
-            );
-            at(positions, k).distance(pred) <= params.jump_slack
-        };
+        let motion = Motion::of(positions, times, &mine);
+        let on_motion =
+            |k: usize| at(positions, k).distance(motion.at(times[k] - times[motion.frame])) <= params.jump_slack;
         let most = max_run.min(long.2.saturating_sub(ANCHOR));
         let edge = |d: usize| if toward_end { long.0 + d } else { long.1 - d };
         let d = (0..=most).find(|&d| on_motion(edge(d)))?;
@@ -663,23 +645,16 @@ fn drop_spikes(
             (l, r) => l.or(r),
         };
         if let Some(x) = nearest {
-            let (near, far) = if x.0 < me.0 {
-                let near = anchor(positions, (x.0..=x.1).rev().take(ANCHOR));
-                (near, anchor(positions, (x.0..=x.1).rev().skip(ANCHOR).take(ANCHOR)))
+            let frames: Vec<usize> = if x.0 < me.0 {
+                (x.0..=x.1).rev().collect()
             } else {
-                let near = anchor(positions, (x.0..=x.1).take(ANCHOR));
-                (near, anchor(positions, (x.0..=x.1).skip(ANCHOR).take(ANCHOR)))
+                (x.0..=x.1).collect()
             };
-            let dt = times[far.0] - times[near.0];
-            let v = [
-                (far.1.x - near.1.x) / dt,
-                (far.1.y - near.1.y) / dt,
-                (far.1.z - near.1.z) / dt,
-            ];
+            let motion = Motion::of(positions, times, &frames);
             let (mut off, mut worst) = (0, 0.0f64);
             for k in me.0..=me.1 {
-                let h = times[k] - times[near.0];
-                let pred = Point3::new(near.1.x + v[0] * h, near.1.y + v[1] * h, near.1.z + v[2] * h);
+                let h = times[k] - times[motion.frame];
+                let pred = motion.at(h);
                 let tolerance = params.jump_slack + 0.5 * ACCEL * h * h;
                 let d = at(positions, k).distance(pred);
                 worst = worst.max(d / tolerance);
@@ -720,52 +695,20 @@ fn drop_spikes(
     }
     dropped.sort_unstable();
     for &i in &dropped {
-        let (first, last, samples) = pieces[i];
+        let (first, last, _) = pieces[i];
         let reference = (0..i)
             .rev()
             .chain(i + 1..pieces.len())
             .find(|k| !dropped.contains(k))
             .map(|k| at(positions, pieces[k].0));
-        let distance = reference.map_or(0.0, |r| {
-            (first..=last)
-                .filter_map(|k| positions[k])
-                .map(|p| p.distance(r))
-                .fold(0.0, f64::max)
-        });
-        warnings.push(Warning::Spike {
-            body: name.to_owned(),
-            frame: first,
-            frames: samples,
-            distance,
-        });
+        warnings.push(drop_spike(name, positions, first, last, reference));
     }
     for &(k, first, last) in &edges {
-        let distance = (first..=last)
-            .filter_map(|f| positions[f])
-            .map(|p| p.distance(at(positions, if first == pieces[k].0 { last + 1 } else { pieces[k].0 })))
-            .fold(0.0, f64::max);
-        warnings.push(Warning::Spike {
-            body: name.to_owned(),
-            frame: first,
-            frames: last + 1 - first,
-            distance,
-        });
-        for s in positions.iter_mut().take(last + 1).skip(first) {
-            *s = None;
-        }
-        let piece = &mut pieces[k];
-        if first == piece.0 {
-            piece.0 = last + 1;
-        } else {
-            piece.1 = first - 1;
-        }
-        piece.2 -= last + 1 - first;
+        let reference = at(positions, if first == pieces[k].0 { last + 1 } else { pieces[k].0 });
+        warnings.push(drop_spike(name, positions, first, last, Some(reference)));
+        trim(&mut pieces[k], first, last);
     }
     for &i in dropped.iter().rev() {
-        let (first, last, _) = pieces[i];
-        for s in positions.iter_mut().take(last + 1).skip(first) {
-            *s = None;
-        }
         pieces.remove(i);
     }
     // a jump between two long pieces may still be a spike at the edge of one of them, when
@@ -780,35 +723,16 @@ fn drop_spikes(
         }
         let head = (1..=max_run.min(b.2 - 1)).find(|d| agree(positions, (a.0, a.1), (b.0 + d, b.1)));
         let tail = (1..=max_run.min(a.2 - 1)).find(|d| agree(positions, (a.0, a.1 - d), (b.0, b.1)));
-        let (first, last, reference) = match (head, tail) {
-            (Some(d), t) if t.is_none_or(|t| d <= t) => {
-                pieces[k].0 += d;
-                pieces[k].2 -= d;
-                (b.0, b.0 + d - 1, at(positions, a.1))
-            }
-            (_, Some(d)) => {
-                pieces[k - 1].1 -= d;
-                pieces[k - 1].2 -= d;
-                (a.1 + 1 - d, a.1, at(positions, b.0))
-            }
+        let (piece, first, last, reference) = match (head, tail) {
+            (Some(d), t) if t.is_none_or(|t| d <= t) => (k, b.0, b.0 + d - 1, at(positions, a.1)),
+            (_, Some(d)) => (k - 1, a.1 + 1 - d, a.1, at(positions, b.0)),
             _ => {
                 k += 1;
                 continue;
             }
         };
-        let distance = (first..=last)
-            .filter_map(|f| positions[f])
-            .map(|p| p.distance(reference))
-            .fold(0.0, f64::max);
-        for s in positions.iter_mut().take(last + 1).skip(first) {
-            *s = None;
-        }
-        warnings.push(Warning::Spike {
-            body: name.to_owned(),
-            frame: first,
-            frames: last + 1 - first,
-            distance,
-        });
+        trim(&mut pieces[piece], first, last);
+        warnings.push(drop_spike(name, positions, first, last, Some(reference)));
     }
     for w in pieces.windows(2) {
         let (a, b) = (w[0].1, w[1].0);
@@ -842,6 +766,80 @@ fn anchor(positions: &[Option<Point3>], away: impl Iterator<Item = usize>) -> (u
     };
     let mid = run[(run.len() - 1) / 2].0;
     (mid, Point3::new(median(&|p| p.x), median(&|p| p.y), median(&|p| p.z)))
+}
+
+/// Drops the samples `first..=last` as a spike, leaving them to the gap filling; the
+/// warning gives their largest distance from `reference` (0 without one).
+fn drop_spike(
+    name: &str,
+    positions: &mut [Option<Point3>],
+    first: usize,
+    last: usize,
+    reference: Option<Point3>,
+) -> Warning {
+    let distance = reference.map_or(0.0, |r| {
+        (first..=last)
+            .filter_map(|k| positions[k])
+            .map(|p| p.distance(r))
+            .fold(0.0, f64::max)
+    });
+    for s in &mut positions[first..=last] {
+        *s = None;
+    }
+    Warning::Spike {
+        body: name.to_owned(),
+        frame: first,
+        frames: last + 1 - first,
+        distance,
+    }
+}
+
+/// Takes the samples `first..=last`, at one end of `piece` `(first, last, samples)`, out of it.
+fn trim(piece: &mut (usize, usize, usize), first: usize, last: usize) {
+    if first == piece.0 {
+        piece.0 = last + 1;
+    } else {
+        piece.1 = first - 1;
+    }
+    piece.2 -= last + 1 - first;
+}
+
+/// The motion of a piece seen from one of its ends: the anchor of its samples next to that
+/// end and the velocity from there to the anchor of the samples after them (0 when the
+/// piece has fewer than two anchors' worth).
+struct Motion {
+    frame: usize,
+    position: Point3,
+    velocity: [f64; 3],
+}
+
+impl Motion {
+    /// From the piece's `frames`, ordered away from the end it is seen from.
+    fn of(positions: &[Option<Point3>], times: &[f64], frames: &[usize]) -> Self {
+        let (frame, position) = anchor(positions, frames.iter().copied().take(ANCHOR));
+        let velocity = if frames.len() >= 2 * ANCHOR {
+            let far = anchor(positions, frames.iter().copied().skip(ANCHOR).take(ANCHOR));
+            let dt = times[far.0] - times[frame];
+            [
+                (far.1.x - position.x) / dt,
+                (far.1.y - position.y) / dt,
+                (far.1.z - position.z) / dt,
+            ]
+        } else {
+            [0.0; 3]
+        };
+        Self {
+            frame,
+            position,
+            velocity,
+        }
+    }
+
+    /// The position `h` seconds after the anchor's frame.
+    fn at(&self, h: f64) -> Point3 {
+        let (p, v) = (self.position, self.velocity);
+        Point3::new(p.x + v[0] * h, p.y + v[1] * h, p.z + v[2] * h)
+    }
 }
 
 /// Interpolation across gaps up to the limit (cubic Hermite where both sides give a

@@ -5,11 +5,14 @@
 //!
 //! The inputs this property failed on while the reader's rules for flaws at their thresholds
 //! were written are kept in `flaws_at_the_thresholds_of_the_reader_are_read_as_still` and
-//! `properties.proptest-regressions`. Known limitation, found with 5 000 cases per run: a
-//! single displaced first sample followed by a dropout (for example 7.4 cm up, then frames
-//! 1–6 missing) is kept when the acceleration bound allows the body to have come to rest from
-//! there in the gap; the extraction then reads the object as held at the start and put down
-//! a few frames later. The input cannot tell that apart from a real one.
+//! `properties.proptest-regressions`. Known limitation: with 5 000 cases per run the property
+//! still fails in about one run of three (one of two with the reader before those rules),
+//! in six of the seven failures seen on a short displaced piece next to a dropout — a
+//! displaced first sample followed by a gap, a few displaced samples between two gaps, or
+//! after a long gap at the end of a track — and once on two runs of three displaced samples
+//! eight frames apart near the end. A gap lets the body move farther, so the tests against a
+//! long piece's motion accept such a piece as real motion, and the extraction then reads an
+//! object put down, picked up, or moved without the person (or the person as teleporting).
 
 use hirl_scene::recording::{BodyKind, RawTrack, SourceFormat};
 use hirl_scene::{

@@ -22,7 +22,10 @@
 //! `initial_q` (`model` or a number), the partition's `delta`, `epsilon` and
 //! `epsilon_p` (non-negative numbers), `piece_values` (`parent` or `states`, see
 //! [`PieceValues`]) and `subgoal_hands` (`discovered`: options to the discovered states;
-//! `all`: to their places with each of the four hands), `tighten` (`0` or `1`, see
+//! `all`: to their places with each of the four hands), `first_task` (`pick_and_drop`: the
+//! map's task; `navigate`: from the start to the drop cell without the arm, the paper's
+//! "move from a fixed starting location to a particular goal point", see
+//! [`FirstTaskKind`]), `tighten` (`0` or `1`, see
 //! `PartitionLearning::tighten`), `learning_rate` (the constant step size of all three
 //! learners) and `alpha_exponent` (in `(0.5, 1]`: step sizes `1/n^ω` per entry instead of
 //! the constant, for all three), for example
@@ -64,6 +67,8 @@ pub(crate) struct Settings {
     spread: f64,
     /// Monte Carlo paths of the subgoal discovery (stream 1).
     mc_samples: usize,
+    /// Which task the subgoals are discovered on.
+    first_task_kind: FirstTaskKind,
     /// Whether the options go to the discovered states themselves or to their places
     /// with every hand.
     subgoal_hands: SubgoalHands,
@@ -103,6 +108,20 @@ pub(crate) enum InitialQ {
     /// the multi-time model's reward (eq. 2) of an option; for the partition learner the
     /// mean of `R(s, c)` over a block's states.
     Model,
+}
+
+/// The task whose learned policy the subgoals are discovered on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum FirstTaskKind {
+    /// The pick-and-drop task of the map's marks (start, object, drop cell).
+    PickAndDrop,
+    /// As the subgoal paper's section VI words it, "move from a fixed starting location to
+    /// a particular goal point": navigation from the map's start to its drop cell on the
+    /// same layout, dynamics and rewards without the arm (one state per place). Its
+    /// subgoals are places; an option goes to such a place with the empty closed hand
+    /// (`subgoal_hands=discovered`) or with every hand (`all`).
+    Navigate,
 }
 
 /// Which states the options go to.
@@ -150,6 +169,7 @@ impl Settings {
             first_task: super::three_rooms::first_task_learning(),
             spread: 2.0,
             mc_samples: 1000,
+            first_task_kind: FirstTaskKind::PickAndDrop,
             subgoal_hands: SubgoalHands::Discovered,
             tasks: 20,
             seeds: 10,
@@ -221,6 +241,16 @@ impl Settings {
                         &[("discovered", SubgoalHands::Discovered), ("all", SubgoalHands::All)],
                     )?
                 }
+                "first_task" => {
+                    self.first_task_kind = one_of(
+                        key,
+                        value,
+                        &[
+                            ("pick_and_drop", FirstTaskKind::PickAndDrop),
+                            ("navigate", FirstTaskKind::Navigate),
+                        ],
+                    )?
+                }
                 "tighten" => {
                     self.partition.tighten = one_of(
                         key,
@@ -244,7 +274,7 @@ impl Settings {
                 }
                 _ => bail!(
                     "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p, \
-                     piece_values, subgoal_hands, tighten, learning_rate, alpha_exponent)"
+                     piece_values, subgoal_hands, first_task, tighten, learning_rate, alpha_exponent)"
                 ),
             }
         }
@@ -393,11 +423,38 @@ fn build(world: GridWorld, subgoals: &StateSet, settings: &Settings) -> Result<P
     })
 }
 
+/// The navigation task of the first task's layout: from its start to its drop cell, with
+/// the same moves, slips and rewards and no arm.
+fn navigation_task(world: &GridWorld) -> Result<GridWorld> {
+    let goal = match *world.task() {
+        Task::PickAndDrop { drop, .. } => drop,
+        Task::Navigate { goal, .. } => goal,
+    };
+    let task = Task::Navigate {
+        start: world.task().start(),
+        goal,
+    };
+    Ok(GridWorld::new(
+        world.name(),
+        world.layout().clone(),
+        world.moves(),
+        world.slip(),
+        world.rewards(),
+        task,
+    )?)
+}
+
 fn prepare(settings: &Settings) -> Result<(Prepared, FirstTask)> {
     let seed = settings.seed;
     let world = domain("three_rooms.ron")?;
-    let learned = learn(&world, &settings.first_task, seed, 0)?;
-    let discovery = SubgoalDiscovery::new(&world, &learned.policy, SubgoalParams::new(settings.spread))?;
+    let navigate = settings.first_task_kind == FirstTaskKind::Navigate;
+    let first_world = if navigate {
+        navigation_task(&world)?
+    } else {
+        world.clone()
+    };
+    let learned = learn(&first_world, &settings.first_task, seed, 0)?;
+    let discovery = SubgoalDiscovery::new(&first_world, &learned.policy, SubgoalParams::new(settings.spread))?;
     let exhaustive = discovery.exhaustive()?;
     let rho = exhaustive.spread_threshold(settings.spread);
     let exhaustive = exhaustive.with_rho(rho)?;
@@ -407,25 +464,46 @@ fn prepare(settings: &Settings) -> Result<(Prepared, FirstTask)> {
     if mc.subgoals.is_empty() {
         bail!("no subgoals found on the first task's policy");
     }
-    let targets = match settings.subgoal_hands {
-        SubgoalHands::Discovered => mc.subgoals.clone(),
-        SubgoalHands::All => {
-            let mut states: Vec<StateId> = Vec::new();
-            for s in mc.subgoals.iter() {
-                if let Some(GridState::At { place, .. }) = world.state(s) {
-                    for hand in Hand::ALL {
-                        states.extend(world.state_id(GridState::At { place, hand }));
-                    }
-                }
-            }
-            StateSet::from_states(world.n_states(), states)?
-        }
+    // a discovered state of the first task as a state of the pick-and-drop world with `hand`
+    // (its own hand where `None`)
+    let lift = |s: StateId, hand: Option<Hand>| match first_world.state(s) {
+        Some(GridState::At { place, hand: own }) => world.state_id(GridState::At {
+            place,
+            hand: hand.unwrap_or(own),
+        }),
+        _ => None,
     };
+    let targets = match (settings.subgoal_hands, navigate) {
+        (SubgoalHands::Discovered, false) => mc.subgoals.clone(),
+        (SubgoalHands::Discovered, true) => {
+            StateSet::from_states(world.n_states(), mc.subgoals.iter().filter_map(|s| lift(s, None)))?
+        }
+        (SubgoalHands::All, _) => StateSet::from_states(
+            world.n_states(),
+            mc.subgoals
+                .iter()
+                .flat_map(|s| Hand::ALL.into_iter().filter_map(move |h| lift(s, Some(h)))),
+        )?,
+    };
+    // the ratio of the first task's state a target comes from
+    let ratio_of = |t: StateId| {
+        let origin = match world.state(t) {
+            Some(GridState::At { place, .. }) if navigate => first_world.state_id(GridState::At {
+                place,
+                hand: Hand::EMPTY,
+            }),
+            Some(g) => first_world.state_id(g),
+            None => None,
+        };
+        origin.and_then(|s| mc.ratio(s)).unwrap_or(0.0)
+    };
+    let ratios: Vec<f64> = targets.iter().map(ratio_of).collect();
     let p = build(world, &targets, settings)?;
     let subgoals = targets
         .iter()
         .zip(p.options.options())
-        .map(|(s, o)| {
+        .zip(ratios)
+        .map(|((s, o), ratio)| {
             let (place, arm_open, holding) = match p.world.state(s) {
                 Some(GridState::At { place, hand }) => {
                     (place.to_string(), hand.arm == hirl_gridworld::Arm::Open, hand.holding)
@@ -437,7 +515,7 @@ fn prepare(settings: &Settings) -> Result<(Prepared, FirstTask)> {
                 place,
                 arm_open,
                 holding,
-                ratio: mc.ratio(s).unwrap_or(0.0),
+                ratio,
                 initiation_first_task: o.initiation().len(),
             }
         })
@@ -1382,10 +1460,12 @@ mod tests {
         let full = Settings::full(0);
         assert_eq!(full.partition.piece_values, PieceValues::Parent);
         assert_eq!(full.subgoal_hands, SubgoalHands::Discovered);
+        assert_eq!(full.first_task_kind, FirstTaskKind::PickAndDrop);
         assert!(!full.partition.tighten);
         let v = full
-            .with_trial("piece_values=states,subgoal_hands=all,tighten=1")
+            .with_trial("piece_values=states,subgoal_hands=all,tighten=1,first_task=navigate")
             .unwrap();
+        assert_eq!(v.first_task_kind, FirstTaskKind::Navigate);
         assert_eq!(v.partition.piece_values, PieceValues::States);
         assert_eq!(v.subgoal_hands, SubgoalHands::All);
         assert!(v.partition.tighten);
@@ -1402,6 +1482,7 @@ mod tests {
             "tighten=yes",
             "piece_values=own",
             "subgoal_hands=2",
+            "first_task=navigation",
             "tasks=0",
             "seeds=x",
             "episodes",
@@ -1412,6 +1493,26 @@ mod tests {
         ] {
             assert!(Settings::full(0).with_trial(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn the_navigation_first_task_goes_from_the_start_to_the_drop_cell_on_the_same_layout() {
+        let world = domain("three_rooms.ron").unwrap();
+        let nav = navigation_task(&world).unwrap();
+        let Task::PickAndDrop { start, drop, .. } = *world.task() else {
+            panic!("the map's task is pick-and-drop");
+        };
+        assert_eq!(*nav.task(), Task::Navigate { start, goal: drop });
+        // one state per place, the moves and stairways without the arm's four actions
+        assert_eq!(nav.n_states(), world.layout().n_places());
+        assert_eq!(nav.n_actions(), world.n_actions() - 4);
+        assert_eq!(
+            (nav.moves(), nav.slip(), nav.rewards()),
+            (world.moves(), world.slip(), world.rewards())
+        );
+        let goal = nav.state_of_cell(drop).unwrap();
+        assert!(nav.is_terminal(goal));
+        assert_eq!(StateId::all(nav.n_states()).filter(|&s| nav.is_terminal(s)).count(), 1);
     }
 
     /// A small run of the three learners on one task: steps counted, curves ordered and

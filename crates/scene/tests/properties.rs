@@ -6,13 +6,13 @@
 //! The inputs this property failed on while the reader's rules for flaws at their thresholds
 //! were written are kept in `flaws_at_the_thresholds_of_the_reader_are_read_as_still` and
 //! `properties.proptest-regressions`. Known limitation: with 5 000 cases per run the property
-//! still fails in about one run of three (one of two with the reader before those rules),
-//! in six of the seven failures seen on a short displaced piece next to a dropout — a
-//! displaced first sample followed by a gap, a few displaced samples between two gaps, or
-//! after a long gap at the end of a track — and once on two runs of three displaced samples
-//! eight frames apart near the end. A gap lets the body move farther, so the tests against a
-//! long piece's motion accept such a piece as real motion, and the extraction then reads an
-//! object put down, picked up, or moved without the person (or the person as teleporting).
+//! failed in 1 of 120 runs (60 unseeded, 60 with `PROPTEST_RNG_SEED` 1001–1060; before the
+//! rules for short pieces cut off by gaps, jumps into gaps and the resting hold at the ends,
+//! about one run of three): at seed 1009, the first three samples of a track displaced by
+//! 3.3 cm and the fourth by 8.5 cm. The fourth is dropped as a spike; two of the three before
+//! it lie within what the long piece's motion, extrapolated back to them, allows (2 cm plus an
+//! acceleration of 20 m/s² over the few frames to them), so they are kept, and the
+//! extraction reads the rest that begins after them as a release.
 
 use hirl_scene::recording::{BodyKind, RawTrack, SourceFormat};
 use hirl_scene::{
@@ -183,7 +183,7 @@ fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
         offset: (0.0, 0.0, 0.0),
         dropout: true,
     };
-    let cases: [(&str, Vec<Flaw>, u64); 5] = [
+    let cases: [(&str, Vec<Flaw>, u64); 12] = [
         (
             // two samples 12 frames before the end moved by about as much as a sample may
             // move from the one before: the jump away passes, the jump back does not
@@ -218,6 +218,74 @@ fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
             vec![
                 displaced(0, 596, 3, (0.0, 0.0, -0.07554434966010551)),
                 dropout(0, 560, 37),
+            ],
+            0,
+        ),
+        (
+            // a body at rest, lost, and seen off its place for its last two samples
+            "a displaced pair after a gap at the end",
+            vec![
+                dropout(5, 580, 18),
+                displaced(5, 598, 2, (0.0, 0.0, 0.06897634459566507)),
+            ],
+            0,
+        ),
+        (
+            // the jump to three displaced samples stays under the threshold, and a gap to
+            // the end follows them: the track's end was held at the last of them
+            "three samples under the jump threshold before a gap to the end",
+            vec![
+                displaced(9, 568, 3, (-0.03908458501079707, 0.0, 0.0)),
+                dropout(9, 571, 29),
+            ],
+            0,
+        ),
+        (
+            "three samples under the jump threshold before a short gap to the end",
+            vec![
+                displaced(5, 589, 3, (0.0, 0.04398931548289735, 0.0)),
+                dropout(5, 592, 8),
+            ],
+            0,
+        ),
+        (
+            // one displaced sample between two dropouts of 0.49 s in all, the body at rest at
+            // one place on both sides
+            "a displaced sample between two gaps",
+            vec![
+                dropout(9, 80, 38),
+                dropout(9, 119, 20),
+                displaced(9, 117, 2, (0.0, 0.0, -0.04621296834424045)),
+            ],
+            0,
+        ),
+        (
+            // 12 samples in place (as many as a spike may have) between a displaced run and
+            // one displaced sample entered by a jump and followed by a gap
+            "a displaced sample after a jump before a gap",
+            vec![
+                displaced(6, 162, 3, (0.0, 0.08536758995700715, 0.0)),
+                displaced(6, 177, 2, (-0.1255673410180121, -0.10357982690281971, 0.0)),
+                dropout(6, 178, 12),
+            ],
+            0,
+        ),
+        (
+            // gaps of 26 and 32 frames, each bridged by the filling, 0.52 s in all
+            "two displaced samples and one in place between two gaps",
+            vec![
+                dropout(9, 366, 26),
+                dropout(9, 395, 32),
+                displaced(9, 392, 2, (0.0, 0.0, -0.054458319676881785)),
+            ],
+            0,
+        ),
+        (
+            "two samples in place and three displaced between two gaps",
+            vec![
+                displaced(5, 280, 3, (0.0, -0.1586418592046684, 0.0)),
+                dropout(5, 230, 48),
+                dropout(5, 283, 11),
             ],
             0,
         ),

@@ -474,7 +474,9 @@ impl Recording {
 /// left to the gap filling. At the ends of a track, where a short piece has a long piece on
 /// one side only, the few samples of the long piece next to it are the spike instead when
 /// they are off the short piece's motion and the long piece comes back to it right after
-/// them. Inconsistent pieces that remain are a teleport.
+/// them. A short piece that gaps (or a gap and an end of the track) cut off from every long
+/// piece is a spike when the long pieces beside it rest at one place and it lies off that
+/// place. Inconsistent pieces that remain are a teleport.
 fn drop_spikes(
     name: &str,
     positions: &mut [Option<Point3>],
@@ -498,6 +500,8 @@ fn drop_spikes(
         1.0
     };
     let max_run = ((params.spike_s / dt).round() as usize).max(1);
+    // the longest gap the gap filling interpolates, frames
+    let fill_limit = (params.max_gap_s / dt + 1e-9).floor() as usize;
     // pieces as (first frame, last frame, samples)
     let mut pieces: Vec<(usize, usize, usize)> = Vec::new();
     for (i, &k) in seen.iter().enumerate() {
@@ -534,8 +538,32 @@ fn drop_spikes(
     // samples next to it it disagrees with. (The
     // tests against long pieces allow more the farther away those are, and miss such samples
     // near either end of a track.)
+    //
+    // A short piece entered by a jump from a longer piece on one side and cut off by a gap on
+    // the other is a spike when that longer piece agrees with the nearest long piece beyond
+    // the gap: the jump is faster than any body moves, and the track goes on from the
+    // longer piece.
     let spike_by_neighbours = |pieces: &[(usize, usize, usize)], i: usize| {
         let (first, last, samples) = pieces[i];
+        let touch = |a: usize, b: usize| pieces[a].1 + 1 == pieces[b].0;
+        let long_before = pieces[..i].iter().rev().find(|p| p.2 > max_run);
+        let long_after = pieces[i + 1..].iter().find(|p| p.2 > max_run);
+        let span = |k: usize| (pieces[k].0, pieces[k].1);
+        let left_jump = i > 0
+            && i + 1 < pieces.len()
+            && touch(i - 1, i)
+            && !touch(i, i + 1)
+            && pieces[i - 1].2 > samples
+            && long_after.is_some_and(|b| agree(positions, span(i - 1), (b.0, b.1)));
+        let right_jump = i > 0
+            && i + 1 < pieces.len()
+            && touch(i, i + 1)
+            && !touch(i - 1, i)
+            && pieces[i + 1].2 > samples
+            && long_before.is_some_and(|b| agree(positions, (b.0, b.1), span(i + 1)));
+        if left_jump || right_jump {
+            return true;
+        }
         match (i.checked_sub(1).map(|k| pieces[k]), pieces.get(i + 1)) {
             (Some(p), Some(&q)) => {
                 p.1 + 1 == first
@@ -590,6 +618,79 @@ fn drop_spikes(
             }
         })
     };
+    // A short piece that no long piece touches (a gap or an end of the track on either side
+    // of it and of the short pieces it touches), beside long pieces at rest at one place:
+    // the nearest long piece on each side, with no gap between them longer than the gap
+    // filling bridges, or the only one. A body at rest that was lost for a moment has not
+    // moved unless it is seen moving, and a few samples cut off by gaps cannot show that.
+    // Such a piece is a spike when most of its samples are off the resting place by more
+    // than `jump_slack` (where only one long piece is beside it, plus what `still_speed`
+    // allows over the time from it). (The tests against a long piece's motion allow an
+    // acceleration of ACCEL over a gap, and so take such a piece for the start of a motion.)
+    let off_rest = |pieces: &[(usize, usize, usize)], i: usize| -> bool {
+        let touch = |a: usize, b: usize| pieces[a].1 + 1 == pieces[b].0;
+        let (mut lo, mut hi) = (i, i);
+        while lo > 0 && touch(lo - 1, lo) {
+            lo -= 1;
+        }
+        while hi + 1 < pieces.len() && touch(hi, hi + 1) {
+            hi += 1;
+        }
+        if pieces[lo..=hi].iter().any(|p| p.2 > max_run) {
+            return false;
+        }
+        // the place where a long piece rests at its end next to the short piece, if it
+        // rests: the anchor there, when its motion is slower than `still_speed`
+        let rest = |p: (usize, usize, usize), from_start: bool| -> Option<(usize, Point3)> {
+            let frames: Vec<usize> = if from_start {
+                (p.0..=p.1).collect()
+            } else {
+                (p.0..=p.1).rev().collect()
+            };
+            let m = Motion::of(positions, times, &frames);
+            let speed = m.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+            (speed < params.still_speed).then_some((m.frame, m.position))
+        };
+        let left = pieces[..lo].iter().rev().find(|p| p.2 > max_run).copied();
+        let right = pieces[hi + 1..].iter().find(|p| p.2 > max_run).copied();
+        let (first, last, samples) = pieces[i];
+        // the resting place, the frame it is seen from, and how fast the allowance grows
+        // from there
+        let found = match (left, right) {
+            (Some(l), Some(r)) => {
+                // every gap between them one that the gap filling bridges
+                let mut run = 0;
+                let bridged = (l.1 + 1..r.0).all(|k| {
+                    run = if positions[k].is_none() { run + 1 } else { 0 };
+                    run <= fill_limit
+                });
+                match (rest(l, false), rest(r, true)) {
+                    (Some(a), Some(b))
+                        if bridged
+                            && a.1.distance(b.1)
+                                <= params.jump_slack + params.still_speed * (times[b.0] - times[a.0]) =>
+                    {
+                        // at rest at one place on both sides: the body stayed there
+                        Some((a.0, a.1.lerp(b.1, 0.5), 0.0))
+                    }
+                    _ => None,
+                }
+            }
+            (Some(l), None) => rest(l, false).map(|(k, p)| (k, p, params.still_speed)),
+            (None, Some(r)) => rest(r, true).map(|(k, p)| (k, p, params.still_speed)),
+            (None, None) => None,
+        };
+        let Some((frame, place, grow)) = found else {
+            return false;
+        };
+        let off = (first..=last)
+            .filter(|&k| {
+                let allowed = params.jump_slack + grow * (times[k] - times[frame]).abs();
+                at(positions, k).distance(place) > allowed
+            })
+            .count();
+        2 * off > samples
+    };
     let mut dropped: Vec<usize> = Vec::new();
     // samples at the edge of a long piece found to be a spike, as (piece, first, last)
     let mut edges: Vec<(usize, usize, usize)> = Vec::new();
@@ -605,6 +706,10 @@ fn drop_spikes(
             continue;
         }
         if spike_by_neighbours(&pieces, i) {
+            dropped.push(i);
+            continue;
+        }
+        if off_rest(&pieces, i) {
             dropped.push(i);
             continue;
         }
@@ -842,9 +947,26 @@ impl Motion {
     }
 }
 
+/// Where a gap that is not interpolated (too long, or at an end of the track) holds a body
+/// at rest: the anchor of the seen samples next to it (the median of [`EDGE`] of them), when
+/// they and the [`EDGE`] seen before them (`away` walks from the gap into the track) have
+/// anchors closer than `still_speed` allows over their distance in time; `None` for a body
+/// that moves there or too few samples, which is held at the nearest seen sample. The
+/// median keeps a few samples off a resting body's place next to the gap from being held
+/// for the whole gap.
+fn held(positions: &[Option<Point3>], away: &[usize], rate_hz: f64, params: &ReadParams) -> Option<Point3> {
+    let run = |j: usize| away.iter().copied().skip(j * EDGE).take(EDGE);
+    if away.len() < 2 * EDGE || !away[..2 * EDGE].iter().all(|&k| positions[k].is_some()) {
+        return None;
+    }
+    let ((k0, p0), (k1, p1)) = (anchor(positions, run(0)), anchor(positions, run(1)));
+    (p0.distance(p1) < params.still_speed * k0.abs_diff(k1) as f64 / rate_hz).then_some(p0)
+}
+
 /// Interpolation across gaps up to the limit (cubic Hermite where both sides give a
-/// velocity, linear otherwise); longer gaps and the ends are held at
-/// the nearest seen position (with a warning beyond the limit).
+/// velocity, linear otherwise); longer gaps and the ends are held at the nearest seen
+/// position, or at the resting place of a body at rest there (see [`held`]), with a warning
+/// beyond the limit.
 fn fill_gaps(
     name: &str,
     positions: Vec<Option<Point3>>,
@@ -944,11 +1066,17 @@ fn fill_gaps(
                     }
                 }
             }
-            (Some((_, pa)), _) => out.extend(std::iter::repeat_n(pa, len)),
+            (Some((last, pa)), _) => {
+                let away: Vec<usize> = (0..=last).rev().collect();
+                let p = held(&positions, &away, rate_hz, params).unwrap_or(pa);
+                out.extend(std::iter::repeat_n(p, len));
+            }
             (None, _) => {
                 let Some(p) = positions[first] else {
                     unreachable!("first is seen")
                 };
+                let away: Vec<usize> = (first..n).collect();
+                let p = held(&positions, &away, rate_hz, params).unwrap_or(p);
                 out.extend(std::iter::repeat_n(p, len));
             }
         }
@@ -1128,6 +1256,31 @@ mod tests {
         let (flat, curved) = (worst(params.still_speed), worst(0.0));
         assert!(flat < 0.004, "{flat}");
         assert!(curved > 0.005, "without the rule the fill bulges: {curved}");
+    }
+
+    #[test]
+    fn a_gap_at_the_end_holds_a_resting_body_at_its_place_and_a_moving_one_at_its_last_sample() {
+        let params = ReadParams::default();
+        // at rest at the origin, the three samples before a gap to the end 4 cm off
+        let mut v: Vec<Option<Point3>> = (0..100).map(|_| Some(Point3::new(0.0, 0.0, 0.0))).collect();
+        for s in v.iter_mut().take(70).skip(67) {
+            *s = Some(Point3::new(0.04, 0.0, 0.0));
+        }
+        for s in v.iter_mut().skip(70) {
+            *s = None;
+        }
+        let t = fill_gaps("b", v.clone(), 120.0, &params, &mut Vec::new()).unwrap();
+        assert_eq!(t.positions()[99], Point3::new(0.0, 0.0, 0.0));
+        // the same at the start
+        v.reverse();
+        let t = fill_gaps("b", v, 120.0, &params, &mut Vec::new()).unwrap();
+        assert_eq!(t.positions()[0], Point3::new(0.0, 0.0, 0.0));
+        // moving at 0.6 m/s: the last sample
+        let w: Vec<Option<Point3>> = (0..100)
+            .map(|f| (f < 70).then(|| Point3::new(0.005 * f as f64, 0.0, 0.0)))
+            .collect();
+        let t = fill_gaps("b", w, 120.0, &params, &mut Vec::new()).unwrap();
+        assert_eq!(t.positions()[99], Point3::new(0.005 * 69.0, 0.0, 0.0));
     }
 
     #[test]

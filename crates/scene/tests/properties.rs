@@ -183,7 +183,7 @@ fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
         offset: (0.0, 0.0, 0.0),
         dropout: true,
     };
-    let cases: [(&str, Vec<Flaw>, u64); 12] = [
+    let cases: [(&str, Vec<Flaw>, u64); 13] = [
         (
             // two samples 12 frames before the end moved by about as much as a sample may
             // move from the one before: the jump away passes, the jump back does not
@@ -286,6 +286,15 @@ fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
                 displaced(5, 280, 3, (0.0, -0.1586418592046684, 0.0)),
                 dropout(5, 230, 48),
                 dropout(5, 283, 11),
+            ],
+            0,
+        ),
+        (
+            // the first three samples off by 3.3 cm, the fourth by 8.5 cm
+            "a displaced run at the start and a spike after it",
+            vec![
+                displaced(6, 0, 3, (0.0, -0.03259758292246165, 0.0)),
+                displaced(6, 3, 1, (-0.08463125749112808, 0.0, 0.0)),
             ],
             0,
         ),

@@ -757,10 +757,14 @@ fn drop_spikes(
             };
             let motion = Motion::of(positions, times, &frames);
             let (mut off, mut worst) = (0, 0.0f64);
+            // the acceleration allowance grows from the long piece's sample next to the
+            // short piece, where the body was last seen on its motion
+            let edge = if x.0 < me.0 { x.1 } else { x.0 };
             for k in me.0..=me.1 {
                 let h = times[k] - times[motion.frame];
                 let pred = motion.at(h);
-                let tolerance = params.jump_slack + 0.5 * ACCEL * h * h;
+                let unseen = times[k] - times[edge];
+                let tolerance = params.jump_slack + 0.5 * ACCEL * unseen * unseen;
                 let d = at(positions, k).distance(pred);
                 worst = worst.max(d / tolerance);
                 if d > tolerance {

@@ -183,7 +183,7 @@ fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
         offset: (0.0, 0.0, 0.0),
         dropout: true,
     };
-    let cases: [(&str, Vec<Flaw>, u64); 13] = [
+    let cases: [(&str, Vec<Flaw>, u64); 14] = [
         (
             // two samples 12 frames before the end moved by about as much as a sample may
             // move from the one before: the jump away passes, the jump back does not
@@ -295,6 +295,16 @@ fn flaws_at_the_thresholds_of_the_reader_are_read_as_still() {
             vec![
                 displaced(6, 0, 3, (0.0, -0.03259758292246165, 0.0)),
                 displaced(6, 3, 1, (-0.08463125749112808, 0.0, 0.0)),
+            ],
+            0,
+        ),
+        (
+            // after a gap, one sample off and the last one in place, joined by a jump under
+            // the threshold
+            "a displaced sample after a gap and one in place at the end",
+            vec![
+                dropout(0, 588, 10),
+                displaced(0, 598, 1, (0.0, 0.03651659296330881, 0.0)),
             ],
             0,
         ),

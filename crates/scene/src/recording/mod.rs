@@ -623,8 +623,8 @@ fn drop_spikes(
     // the nearest long piece on each side, with no gap between them longer than the gap
     // filling bridges, or the only one. A body at rest that was lost for a moment has not
     // moved unless it is seen moving, and a few samples cut off by gaps cannot show that.
-    // Such a piece is a spike when most of its samples are off the resting place by more
-    // than `jump_slack` (where only one long piece is beside it, plus what `still_speed`
+    // Such a piece is a spike when half of its samples or more are off the resting place by
+    // more than `jump_slack` (where only one long piece is beside it, plus what `still_speed`
     // allows over the time from it). (The tests against a long piece's motion allow an
     // acceleration of ACCEL over a gap, and so take such a piece for the start of a motion.)
     let off_rest = |pieces: &[(usize, usize, usize)], i: usize| -> bool {
@@ -689,7 +689,8 @@ fn drop_spikes(
                 at(positions, k).distance(place) > allowed
             })
             .count();
-        2 * off > samples
+        // half off is no evidence of motion either
+        2 * off >= samples
     };
     let mut dropped: Vec<usize> = Vec::new();
     // samples at the edge of a long piece found to be a spike, as (piece, first, last)

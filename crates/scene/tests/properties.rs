@@ -5,14 +5,14 @@
 //!
 //! The inputs this property failed on while the reader's rules for flaws at their thresholds
 //! were written are kept in `flaws_at_the_thresholds_of_the_reader_are_read_as_still` and
-//! `properties.proptest-regressions`. Known limitation: with 5 000 cases per run the property
-//! failed in 1 of 120 runs (60 unseeded, 60 with `PROPTEST_RNG_SEED` 1001–1060; before the
-//! rules for short pieces cut off by gaps, jumps into gaps and the resting hold at the ends,
-//! about one run of three): at seed 1009, the first three samples of a track displaced by
-//! 3.3 cm and the fourth by 8.5 cm. The fourth is dropped as a spike; two of the three before
-//! it lie within what the long piece's motion, extrapolated back to them, allows (2 cm plus an
-//! acceleration of 20 m/s² over the few frames to them), so they are kept, and the
-//! extraction reads the rest that begins after them as a release.
+//! `properties.proptest-regressions`. With 5 000 cases per run the property did not fail in
+//! 30 runs (`PROPTEST_RNG_SEED` 3001–3030). Without the last rule (half a short piece off a
+//! resting place makes it a spike) it failed in 1 of 60 (seeds 2001–2060); without that and
+//! the one before it (the acceleration allowance from a long piece's last sample), in 1 of
+//! 120 (60 unseeded, seeds 1001–1060); and before the rules for short pieces cut off by
+//! gaps, short pieces between a gap and a jump, and the resting hold at the ends of a track,
+//! in about one run of three. Those runs are the whole measure: inputs at the reader's
+//! thresholds that they did not meet may still fail.
 
 use hirl_scene::recording::{BodyKind, RawTrack, SourceFormat};
 use hirl_scene::{

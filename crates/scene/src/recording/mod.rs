@@ -525,6 +525,13 @@ fn drop_spikes(
         let (tb, b) = anchor(positions, (q.0..=q.1).take(ANCHOR));
         a.distance(b) <= allowed(ta, tb)
     };
+    // the nearest long piece before piece `i`, and after piece `j`
+    let long_before =
+        |pieces: &[(usize, usize, usize)], i: usize| pieces[..i].iter().rev().find(|p| p.2 > max_run).copied();
+    let long_after =
+        |pieces: &[(usize, usize, usize)], j: usize| pieces[j + 1..].iter().find(|p| p.2 > max_run).copied();
+    // piece `b` follows piece `a` with no frame between them
+    let touch = |a: (usize, usize, usize), b: (usize, usize, usize)| a.1 + 1 == b.0;
     // A short piece between two long ones that agree (within `max_gap_s`) is a spike when
     // it lies off the line between them: farther than `jump_slack` plus what an acceleration
     // of ACCEL allows over the time to the nearer long piece. Otherwise a short piece is a
@@ -545,22 +552,19 @@ fn drop_spikes(
     // longer piece.
     let spike_by_neighbours = |pieces: &[(usize, usize, usize)], i: usize| {
         let (first, last, samples) = pieces[i];
-        let touch = |a: usize, b: usize| pieces[a].1 + 1 == pieces[b].0;
-        let long_before = pieces[..i].iter().rev().find(|p| p.2 > max_run);
-        let long_after = pieces[i + 1..].iter().find(|p| p.2 > max_run);
         let span = |k: usize| (pieces[k].0, pieces[k].1);
         let left_jump = i > 0
             && i + 1 < pieces.len()
-            && touch(i - 1, i)
-            && !touch(i, i + 1)
+            && touch(pieces[i - 1], pieces[i])
+            && !touch(pieces[i], pieces[i + 1])
             && pieces[i - 1].2 > samples
-            && long_after.is_some_and(|b| agree(positions, span(i - 1), (b.0, b.1)));
+            && long_after(pieces, i).is_some_and(|b| agree(positions, span(i - 1), (b.0, b.1)));
         let right_jump = i > 0
             && i + 1 < pieces.len()
-            && touch(i, i + 1)
-            && !touch(i - 1, i)
+            && touch(pieces[i], pieces[i + 1])
+            && !touch(pieces[i - 1], pieces[i])
             && pieces[i + 1].2 > samples
-            && long_before.is_some_and(|b| agree(positions, (b.0, b.1), span(i + 1)));
+            && long_before(pieces, i).is_some_and(|b| agree(positions, (b.0, b.1), span(i + 1)));
         if left_jump || right_jump {
             return true;
         }
@@ -628,12 +632,11 @@ fn drop_spikes(
     // allows over the time from it). (The tests against a long piece's motion allow an
     // acceleration of ACCEL over a gap, and so take such a piece for the start of a motion.)
     let off_rest = |pieces: &[(usize, usize, usize)], i: usize| -> bool {
-        let touch = |a: usize, b: usize| pieces[a].1 + 1 == pieces[b].0;
         let (mut lo, mut hi) = (i, i);
-        while lo > 0 && touch(lo - 1, lo) {
+        while lo > 0 && touch(pieces[lo - 1], pieces[lo]) {
             lo -= 1;
         }
-        while hi + 1 < pieces.len() && touch(hi, hi + 1) {
+        while hi + 1 < pieces.len() && touch(pieces[hi], pieces[hi + 1]) {
             hi += 1;
         }
         if pieces[lo..=hi].iter().any(|p| p.2 > max_run) {
@@ -651,8 +654,7 @@ fn drop_spikes(
             let speed = m.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
             (speed < params.still_speed).then_some((m.frame, m.position))
         };
-        let left = pieces[..lo].iter().rev().find(|p| p.2 > max_run).copied();
-        let right = pieces[hi + 1..].iter().find(|p| p.2 > max_run).copied();
+        let (left, right) = (long_before(pieces, lo), long_after(pieces, hi));
         let (first, last, samples) = pieces[i];
         // the resting place, the frame it is seen from, and how fast the allowance grows
         // from there
@@ -715,8 +717,7 @@ fn drop_spikes(
             continue;
         }
         let me = (pieces[i].0, pieces[i].1);
-        let long_left = pieces[..i].iter().rev().find(|p| p.2 > max_run).copied();
-        let long_right = pieces[i + 1..].iter().find(|p| p.2 > max_run).copied();
+        let (long_left, long_right) = (long_before(&pieces, i), long_after(&pieces, i));
         if let (Some(l), Some(r)) = (long_left, long_right)
             && times[r.0] - times[l.1] <= params.max_gap_s
         {
@@ -952,26 +953,11 @@ impl Motion {
     }
 }
 
-/// Where a gap that is not interpolated (too long, or at an end of the track) holds a body
-/// at rest: the anchor of the seen samples next to it (the median of [`EDGE`] of them), when
-/// they and the [`EDGE`] seen before them (`away` walks from the gap into the track) have
-/// anchors closer than `still_speed` allows over their distance in time; `None` for a body
-/// that moves there or too few samples, which is held at the nearest seen sample. The
-/// median keeps a few samples off a resting body's place next to the gap from being held
-/// for the whole gap.
-fn held(positions: &[Option<Point3>], away: &[usize], rate_hz: f64, params: &ReadParams) -> Option<Point3> {
-    let run = |j: usize| away.iter().copied().skip(j * EDGE).take(EDGE);
-    if away.len() < 2 * EDGE || !away[..2 * EDGE].iter().all(|&k| positions[k].is_some()) {
-        return None;
-    }
-    let ((k0, p0), (k1, p1)) = (anchor(positions, run(0)), anchor(positions, run(1)));
-    (p0.distance(p1) < params.still_speed * k0.abs_diff(k1) as f64 / rate_hz).then_some(p0)
-}
-
 /// Interpolation across gaps up to the limit (cubic Hermite where both sides give a
 /// velocity, linear otherwise); longer gaps and the ends are held at the nearest seen
-/// position, or at the resting place of a body at rest there (see [`held`]), with a warning
-/// beyond the limit.
+/// position, or, for a body at rest there, at the median of the seen samples next to the
+/// gap (a few samples off its place next to the gap are not held for the whole gap), with
+/// a warning beyond the limit.
 fn fill_gaps(
     name: &str,
     positions: Vec<Option<Point3>>,
@@ -984,6 +970,42 @@ fn fill_gaps(
     let seen: Vec<bool> = positions.iter().map(Option::is_some).collect();
     let Some(first) = seen.iter().position(|s| *s) else {
         return Err(SceneError::NoData { body: name.to_owned() });
+    };
+    // three runs of EDGE frames walking away from a gap: before a gap that starts at
+    // `start`, after one that ends before `next`
+    let runs_before = |start: usize| -> Vec<Vec<usize>> {
+        (0..3)
+            .map(|j| {
+                (start.saturating_sub((j + 1) * EDGE)..start.saturating_sub(j * EDGE))
+                    .rev()
+                    .collect()
+            })
+            .collect()
+    };
+    let runs_after = |next: usize| -> Vec<Vec<usize>> {
+        (0..3)
+            .map(|j| ((next + j * EDGE).min(n)..(next + (j + 1) * EDGE).min(n)).collect())
+            .collect()
+    };
+    let complete = |runs: &[Vec<usize>]| {
+        runs.iter()
+            .all(|r| r.len() == EDGE && r.iter().all(|k| positions[*k].is_some()))
+    };
+    // two anchors closer than `still_speed` allows over their distance in time: at rest
+    let still = |(k0, p0): (usize, Point3), (k1, p1): (usize, Point3)| {
+        p0.distance(p1) < params.still_speed * k0.abs_diff(k1) as f64 / rate_hz
+    };
+    // where a gap that is not interpolated holds a body at rest next to it: the anchor of
+    // the run next to the gap, when it and the run beyond it are seen and at rest
+    let held = |runs: &[Vec<usize>]| -> Option<Point3> {
+        if !complete(&runs[..2]) {
+            return None;
+        }
+        let (a0, a1) = (
+            anchor(&positions, runs[0].iter().copied()),
+            anchor(&positions, runs[1].iter().copied()),
+        );
+        still(a0, a1).then_some(a0.1)
     };
     let mut out = Vec::with_capacity(n);
     let mut i = 0;
@@ -1016,28 +1038,15 @@ fn fill_gaps(
                 // runs of seven seen beyond them, each side also gives a velocity (second
                 // order, from the three medians) and the fill is a cubic Hermite curve (a
                 // walk on a curve is not cut short by its chord)
-                let runs_a: Vec<Vec<usize>> = (0..3)
-                    .map(|j| {
-                        (start.saturating_sub((j + 1) * EDGE)..start.saturating_sub(j * EDGE))
-                            .rev()
-                            .collect()
-                    })
-                    .collect();
-                let runs_b: Vec<Vec<usize>> = (0..3)
-                    .map(|j| ((i + j * EDGE).min(n)..(i + (j + 1) * EDGE).min(n)).collect())
-                    .collect();
+                let (runs_a, runs_b) = (runs_before(start), runs_after(i));
                 let (a, pa) = anchor(&positions, runs_a[0].iter().copied());
                 let (b, pb) = anchor(&positions, runs_b[0].iter().copied());
-                let complete = |runs: &[Vec<usize>]| {
-                    runs.iter()
-                        .all(|r| r.len() == EDGE && r.iter().all(|k| positions[*k].is_some()))
-                };
                 // d/dk at the first of three equally spaced anchors k0, k0 + h, k0 + 2h; 0
                 // where the outer anchors are closer than `still_speed` allows over their
                 // distance in time (the side is at rest)
                 let velocity = |runs: &[Vec<usize>]| {
                     let [(k0, p0), (k1, p1), (k2, p2)] = [0, 1, 2].map(|j| anchor(&positions, runs[j].iter().copied()));
-                    if p0.distance(p2) < params.still_speed * k0.abs_diff(k2) as f64 / rate_hz {
+                    if still((k0, p0), (k2, p2)) {
                         return [0.0; 3];
                     }
                     let h = k1 as f64 - k0 as f64;
@@ -1071,17 +1080,15 @@ fn fill_gaps(
                     }
                 }
             }
-            (Some((last, pa)), _) => {
-                let away: Vec<usize> = (0..=last).rev().collect();
-                let p = held(&positions, &away, rate_hz, params).unwrap_or(pa);
+            (Some((_, pa)), _) => {
+                let p = held(&runs_before(start)).unwrap_or(pa);
                 out.extend(std::iter::repeat_n(p, len));
             }
             (None, _) => {
                 let Some(p) = positions[first] else {
                     unreachable!("first is seen")
                 };
-                let away: Vec<usize> = (first..n).collect();
-                let p = held(&positions, &away, rate_hz, params).unwrap_or(p);
+                let p = held(&runs_after(first)).unwrap_or(p);
                 out.extend(std::iter::repeat_n(p, len));
             }
         }

@@ -532,7 +532,8 @@ fn drop_spikes(
         |pieces: &[(usize, usize, usize)], j: usize| pieces[j + 1..].iter().find(|p| p.2 > max_run).copied();
     // piece `b` follows piece `a` with no frame between them
     let touch = |a: (usize, usize, usize), b: (usize, usize, usize)| a.1 + 1 == b.0;
-    // A short piece between two long ones that agree (within `max_gap_s`) is a spike when
+    // A short piece between two long ones that agree (no more than `max_gap_s` apart, counted
+    // in frames as the gap filling counts them) is a spike when
     // it lies off the line between them: farther than `jump_slack` plus what an acceleration
     // of ACCEL allows over the time to the nearer long piece. Otherwise a short piece is a
     // spike when it disagrees with the long piece nearer in time, or, without any long piece,
@@ -719,7 +720,7 @@ fn drop_spikes(
         let me = (pieces[i].0, pieces[i].1);
         let (long_left, long_right) = (long_before(&pieces, i), long_after(&pieces, i));
         if let (Some(l), Some(r)) = (long_left, long_right)
-            && times[r.0] - times[l.1] <= params.max_gap_s
+            && r.0 - l.1 <= fill_limit
         {
             if !agree(positions, (l.0, l.1), (r.0, r.1)) {
                 continue;

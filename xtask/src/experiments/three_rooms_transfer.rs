@@ -36,14 +36,14 @@ use super::Context;
 use super::subgoal_common::{Learning, domain, learn, num, quantile};
 use crate::plot::{self, LineChart, Series};
 use anyhow::{Result, bail};
-use hirl_gridworld::{Cell, GridState, GridWorld, Hand, Task};
+use hirl_gridworld::{Cell, GridAction, GridState, GridWorld, Hand, Task};
 use hirl_mdp::{
     Choice, LearningRate, Mdp, OptionId, QLearner, QLearning, Smdp, SmdpExploration, SmdpQLearner, StateId, StateSet,
     ValueIteration, rng_stream,
 };
 use hirl_partition::{
-    CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner, PartitionLearning, Phase1,
-    PieceValues, SubgoalOptions, choice_indices, expected_value, reward_refinement,
+    AbstractSmdp, CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner,
+    PartitionLearning, Phase1, PieceValues, SubgoalOptions, choice_indices, expected_value, reward_refinement,
 };
 use hirl_subgoals::{SubgoalDiscovery, SubgoalParams};
 use rand::RngExt;
@@ -354,6 +354,92 @@ struct TaskSpec {
     initial_blocks: usize,
     /// States that left the options' initiation sets in this task, summed over options.
     options_dropped_starts: usize,
+    /// What partitions of this task allow at best, for a grid of tolerances.
+    ceilings: Vec<Ceiling>,
+}
+
+/// What one partition allows at best, without learning: the optimal policy of its abstract
+/// SMDP (every block offering every choice, primitive or option, that all its states can
+/// start; models averaged uniformly over the block's states), lifted to the states and
+/// evaluated exactly at the start.
+#[derive(Debug, Clone, Serialize)]
+struct Ceiling {
+    /// The choices phases 1 and 2 made the partition stable for: `options` (as the
+    /// partition learner starts), `options_and_arm` (the options and the four arm actions,
+    /// which do not move but see the object and drop cells) or `primitives` (the task's
+    /// own actions).
+    stable_for: &'static str,
+    delta: f64,
+    epsilon: f64,
+    blocks: usize,
+    /// `V*(start) − V^π(start)` of the lifted abstract optimum.
+    loss_start: f64,
+    near_optimal: bool,
+}
+
+/// The tolerances of the ceiling grid: every δ with every ε.
+const CEILING_DELTAS: [f64; 4] = [0.0, 0.1, 0.2, 0.4];
+const CEILING_EPSILONS: [f64; 4] = [0.0, 0.5, 1.0, 3.0];
+
+/// [`Ceiling`] of every partition of the grid, for the options (`options`, without the
+/// primitives), for the options and arm actions of `dynamics` (which has both) and for
+/// its primitives.
+fn ceilings(
+    options: &Dynamics,
+    dynamics: &Dynamics,
+    model: &GridWorld,
+    v_star_start: f64,
+    settings: &Settings,
+) -> Result<Vec<Ceiling>> {
+    let option_ids: Vec<usize> = (0..options.n_choices()).collect();
+    let primitive_ids: Vec<usize> = (0..dynamics.n_choices())
+        .filter(|&c| matches!(dynamics.choice(c).choice(), Choice::Primitive(_)))
+        .collect();
+    // the options of `dynamics` and its arm actions (which do not move)
+    let arm_ids: Vec<usize> = (0..dynamics.n_choices())
+        .filter(|&c| match dynamics.choice(c).choice() {
+            Choice::Option(_) => true,
+            Choice::Primitive(a) => matches!(
+                model.action(a),
+                Some(GridAction::OpenArm | GridAction::CloseArm | GridAction::Pickup | GridAction::Drop)
+            ),
+        })
+        .collect();
+    let every: Vec<usize> = (0..dynamics.n_choices()).collect();
+    let floor = near_optimal_floor(
+        v_star_start,
+        worst_value(settings.gamma),
+        settings.near_optimal_fraction,
+    );
+    let mut eval = StartValue::new(dynamics, model.initial_distribution(), settings.evaluation_tolerance);
+    let mut rows = Vec::new();
+    for (stable_for, base, ids) in [
+        ("options", options, &option_ids),
+        ("options_and_arm", dynamics, &arm_ids),
+        ("primitives", dynamics, &primitive_ids),
+    ] {
+        for delta in CEILING_DELTAS {
+            let p1 = Phase1::new(delta)?.combine(base, ids)?;
+            for epsilon in CEILING_EPSILONS {
+                let partition = reward_refinement(base, ids, &p1, epsilon, delta)?.into_partition();
+                let smdp = AbstractSmdp::new(dynamics, &partition, &every)?;
+                let solution = smdp.value_iteration(1e-10, 1_000_000)?;
+                if !solution.converged {
+                    bail!("value iteration on the abstract SMDP (δ {delta}, ε {epsilon}) did not converge");
+                }
+                let value = eval.evaluate(&smdp.lift_policy(&solution.policy))?;
+                rows.push(Ceiling {
+                    stable_for,
+                    delta,
+                    epsilon,
+                    blocks: partition.n_blocks(),
+                    loss_start: v_star_start - value,
+                    near_optimal: value >= floor,
+                });
+            }
+        }
+    }
+    Ok(rows)
 }
 
 /// One learning run.
@@ -390,6 +476,9 @@ struct PartitionReport {
     refinement_threshold: f64,
     theorem3_holds: bool,
     theorem3_min_reach: f64,
+    /// [`Ceiling`]'s loss at the start for the final blocks and their action sets.
+    ceiling_loss_start: f64,
+    ceiling_near_optimal: bool,
 }
 
 /// The lowest value any policy can have: −1 per step forever.
@@ -581,17 +670,20 @@ fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop:
     };
     let refined = reward_refinement(&d, &ids, &p1, settings.partition.epsilon, delta)?;
     let v_star = ValueIteration::new(settings.gamma).epsilon(1e-10).solve(&model)?.values;
+    let optimal_value_start = expected_value(&v_star, &model.initial_distribution());
+    let dynamics = options.dynamics(&model, true)?;
+    let ceilings = ceilings(&d, &dynamics, &model, optimal_value_start, settings)?;
     let spec = TaskSpec {
         index,
         object,
         drop,
-        optimal_value_start: expected_value(&v_star, &model.initial_distribution()),
+        optimal_value_start,
         phase1_reused: reused,
         phase1_blocks: p1.n_blocks(),
         initial_blocks: refined.n_blocks(),
         options_dropped_starts: dropped,
+        ceilings,
     };
-    let dynamics = options.dynamics(&model, true)?;
     Ok(NewTask {
         spec,
         model,
@@ -877,6 +969,18 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
             .collect(),
     );
     let t3 = l.theorem3(&goal, 0.0)?;
+    // what the final blocks and action sets allow at best (see `Ceiling`)
+    let smdp = l.abstract_smdp()?;
+    let solution = smdp.value_iteration(1e-10, 1_000_000)?;
+    if !solution.converged {
+        bail!("value iteration on the final abstract SMDP did not converge");
+    }
+    let ceiling_value = tr.eval.evaluate(&smdp.lift_policy(&solution.policy))?;
+    let floor = near_optimal_floor(
+        t.spec.optimal_value_start,
+        worst_value(settings.gamma),
+        settings.near_optimal_fraction,
+    );
     let mut r = tr.finish(t, settings, seed, "partition", l.total_steps());
     r.partition = Some(PartitionReport {
         initial_blocks,
@@ -893,6 +997,8 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
         refinement_threshold: l.threshold(),
         theorem3_holds: t3.holds,
         theorem3_min_reach: t3.min_reach,
+        ceiling_loss_start: t.spec.optimal_value_start - ceiling_value,
+        ceiling_near_optimal: ceiling_value >= floor,
     });
     Ok(r)
 }
@@ -1112,6 +1218,37 @@ fn summarise(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings) -> Lea
     }
 }
 
+/// One cell of the ceiling grid over the tasks.
+#[derive(Debug, Clone, Serialize)]
+struct CeilingSummary {
+    stable_for: &'static str,
+    delta: f64,
+    epsilon: f64,
+    blocks_median: f64,
+    loss_start_median: f64,
+    tasks_near_optimal: usize,
+}
+
+/// The ceilings of the tasks, cell by cell of the grid (every task has the same grid).
+fn summarise_ceilings(tasks: &[TaskSpec]) -> Vec<CeilingSummary> {
+    let Some(first) = tasks.first() else {
+        return Vec::new();
+    };
+    (0..first.ceilings.len())
+        .map(|i| {
+            let cells: Vec<&Ceiling> = tasks.iter().map(|t| &t.ceilings[i]).collect();
+            CeilingSummary {
+                stable_for: cells[0].stable_for,
+                delta: cells[0].delta,
+                epsilon: cells[0].epsilon,
+                blocks_median: median_of(cells.iter().map(|c| c.blocks as f64).collect()),
+                loss_start_median: median_of(cells.iter().map(|c| c.loss_start).collect()),
+                tasks_near_optimal: cells.iter().filter(|c| c.near_optimal).count(),
+            }
+        })
+        .collect()
+}
+
 fn median_of(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     quantile(&v, 0.5)
@@ -1148,6 +1285,9 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     };
     let speedup_pf = speedup(0, 2);
     let speedup_of = speedup(0, 1);
+    let ceiling = summarise_ceilings(&out.tasks);
+    let final_ceiling_loss = median_of(part.iter().map(|r| r.ceiling_loss_start).collect());
+    let final_ceiling_near = part.iter().filter(|r| r.ceiling_near_optimal).count();
 
     let metrics = serde_json::json!({
         "steps_to_near_optimal": {
@@ -1171,6 +1311,11 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             "flat": summaries[0],
             "options": summaries[1],
             "partition": summaries[2],
+        },
+        "abstract_optimum": ceiling,
+        "abstract_optimum_final": {
+            "loss_start_median": final_ceiling_loss,
+            "runs_near_optimal": final_ceiling_near,
         },
         "first_task": first,
         "tasks": out.tasks,
@@ -1354,6 +1499,44 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         r,
         "| runs where theorem 3's condition holds (δ = 0) | {theorem3} / {} | — |\n",
         part.len()
+    )?;
+    writeln!(r, "## What the partitions allow at best\n")?;
+    writeln!(
+        r,
+        "No learning: for each task, the partition of phases 1 and 2 for the tolerances below, stable for \
+         the options (as (c) starts), for the options and the four arm actions, or for the primitive \
+         actions; the optimal policy of its abstract SMDP \
+         (every block offering every primitive and option that all its states can start, models averaged \
+         over the block's states), lifted to the states and evaluated exactly at the start. Medians over \
+         the {} tasks; near-optimal as above.\n",
+        out.tasks.len()
+    )?;
+    writeln!(
+        r,
+        "| stable for | δ | ε | blocks (median) | loss at the start (median) | tasks near-optimal |\n| --- | --- | --- | --- | --- | --- |"
+    )?;
+    for c in &ceiling {
+        writeln!(
+            r,
+            "| {} | {} | {} | {} | {} | {} / {} |",
+            c.stable_for,
+            c.delta,
+            c.epsilon,
+            num(c.blocks_median),
+            num(c.loss_start_median),
+            c.tasks_near_optimal,
+            out.tasks.len()
+        )?;
+    }
+    writeln!(
+        r,
+        "\nThe same for (c)'s final blocks and action sets: loss at the start {} (median over runs), \
+         near-optimal in {} of {} runs ((c)'s greedy policy at the end: {} of {}).\n",
+        num(final_ceiling_loss),
+        final_ceiling_near,
+        part.len(),
+        summaries[2].near_optimal_at_end,
+        summaries[2].runs
     )?;
     writeln!(r, "## Per task (median steps to near-optimal over seeds)\n")?;
     writeln!(
@@ -1546,6 +1729,21 @@ mod tests {
         let pr = out.runs[2][0].partition.as_ref().unwrap();
         assert!(pr.final_blocks >= pr.initial_blocks);
         assert!(pr.theorem2_bound >= 0.0 && pr.theorem2_loss >= 0.0);
+        // no lifted policy beats the optimum, and the exact bisimulation of the task
+        // (primitives, δ = ε = 0) keeps it: its abstract optimum loses nothing
+        let task = &out.tasks[0];
+        assert_eq!(task.ceilings.len(), 3 * CEILING_DELTAS.len() * CEILING_EPSILONS.len());
+        for c in &task.ceilings {
+            assert!(c.loss_start >= -1e-2, "{c:?}");
+            assert!(c.blocks >= 1 && c.blocks <= 1025, "{c:?}");
+        }
+        let exact = task
+            .ceilings
+            .iter()
+            .find(|c| c.stable_for == "primitives" && c.delta == 0.0 && c.epsilon == 0.0)
+            .unwrap();
+        assert!(exact.loss_start.abs() < 1e-2 && exact.near_optimal, "{exact:?}");
+        assert!(pr.ceiling_loss_start >= -1e-2);
         // the same seed gives the same runs
         let again = learn_tasks(&p, &s).unwrap();
         assert_eq!(again.runs[2][1].returns, out.runs[2][1].returns);

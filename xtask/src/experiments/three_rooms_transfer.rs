@@ -380,6 +380,8 @@ struct Ceiling {
 /// The tolerances of the ceiling grid: every δ with every ε.
 const CEILING_DELTAS: [f64; 4] = [0.0, 0.1, 0.2, 0.4];
 const CEILING_EPSILONS: [f64; 4] = [0.0, 0.5, 1.0, 3.0];
+/// Residual at which the ceilings' policy evaluations stop.
+const CEILING_TOLERANCE: f64 = 1e-6;
 
 /// [`Ceiling`] of every partition of the grid, for the options (`options`, without the
 /// primitives), for the options and arm actions of `dynamics` (which has both) and for
@@ -411,7 +413,7 @@ fn ceilings(
         worst_value(settings.gamma),
         settings.near_optimal_fraction,
     );
-    let mut eval = StartValue::new(dynamics, model.initial_distribution(), settings.evaluation_tolerance);
+    let start = model.initial_distribution();
     let mut rows = Vec::new();
     for (stable_for, base, ids) in [
         ("options", options, &option_ids),
@@ -427,7 +429,9 @@ fn ceilings(
                 if !solution.converged {
                     bail!("value iteration on the abstract SMDP (δ {delta}, ε {epsilon}) did not converge");
                 }
-                let value = eval.evaluate(&smdp.lift_policy(&solution.policy))?;
+                // a fresh evaluation for every row, to a tolerance far below the losses
+                let value = StartValue::new(dynamics, start.clone(), CEILING_TOLERANCE)
+                    .evaluate(&smdp.lift_policy(&solution.policy))?;
                 rows.push(Ceiling {
                     stable_for,
                     delta,
@@ -975,7 +979,8 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
     if !solution.converged {
         bail!("value iteration on the final abstract SMDP did not converge");
     }
-    let ceiling_value = tr.eval.evaluate(&smdp.lift_policy(&solution.policy))?;
+    let ceiling_value = StartValue::new(dynamics, t.model.initial_distribution(), CEILING_TOLERANCE)
+        .evaluate(&smdp.lift_policy(&solution.policy))?;
     let floor = near_optimal_floor(
         t.spec.optimal_value_start,
         worst_value(settings.gamma),
@@ -1742,7 +1747,7 @@ mod tests {
             .iter()
             .find(|c| c.stable_for == "primitives" && c.delta == 0.0 && c.epsilon == 0.0)
             .unwrap();
-        assert!(exact.loss_start.abs() < 1e-2 && exact.near_optimal, "{exact:?}");
+        assert!(exact.loss_start.abs() < 1e-4 && exact.near_optimal, "{exact:?}");
         assert!(pr.ceiling_loss_start >= -1e-2);
         // the same seed gives the same runs
         let again = learn_tasks(&p, &s).unwrap();

@@ -36,14 +36,15 @@ use super::Context;
 use super::subgoal_common::{Learning, domain, learn, num, quantile};
 use crate::plot::{self, LineChart, Series};
 use anyhow::{Result, bail};
-use hirl_gridworld::{Cell, GridAction, GridState, GridWorld, Hand, Task};
+use hirl_gridworld::{Cell, GridAction, GridState, GridWorld, Hand, Place, Task};
 use hirl_mdp::{
     Choice, LearningRate, Mdp, OptionId, QLearner, QLearning, Smdp, SmdpExploration, SmdpQLearner, StateId, StateSet,
     ValueIteration, rng_stream,
 };
 use hirl_partition::{
     AbstractSmdp, CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner,
-    PartitionLearning, Phase1, PieceValues, SubgoalOptions, choice_indices, expected_value, reward_refinement,
+    PartitionLearning, Phase1, PieceValues, SubgoalOptions, choice_indices, evaluate_choices, expected_value,
+    reward_refinement,
 };
 use hirl_subgoals::{SubgoalDiscovery, SubgoalParams};
 use rand::RngExt;
@@ -356,6 +357,37 @@ struct TaskSpec {
     options_dropped_starts: usize,
     /// What partitions of this task allow at best, for a grid of tolerances.
     ceilings: Vec<Ceiling>,
+    /// Whether no policy constant on the blocks (c) starts from can deliver
+    /// ([`delivery_locked`]).
+    delivery_locked: bool,
+}
+
+/// Whether a partition locks delivery out for every policy constant on its blocks. Only
+/// Drop in the state "drop cell, arm open, holding" delivers, and no move leaves or enters
+/// that state (an open hand drops its load before it moves, so a loaded open arm stays):
+/// a decision is taken there only after OpenArm in "drop cell, arm closed, holding" or at
+/// the end of an option. Where the two states share a block and no option ends in the open
+/// one, the block's one choice is either OpenArm, which repeats in the open state as a
+/// no-op for ever, or not OpenArm, which never opens the arm there.
+fn delivery_locked(model: &GridWorld, dynamics: &Dynamics, partition: &hirl_mdp::Partition) -> Result<bool> {
+    let Task::PickAndDrop { drop, .. } = *model.task() else {
+        return Ok(false);
+    };
+    let at = |hand: Hand| {
+        model
+            .state_id(GridState::At {
+                place: Place::Cell(drop),
+                hand,
+            })
+            .ok_or_else(|| anyhow::anyhow!("the drop cell {drop} has no state"))
+    };
+    let (closed, open) = (at(Hand::ALL[3])?, at(Hand::ALL[2])?);
+    let options_end_there = dynamics
+        .choices()
+        .iter()
+        .filter(|m| matches!(m.choice(), Choice::Option(_)))
+        .any(|m| StateId::all(dynamics.n_states()).any(|s| m.row(s).iter().any(|&(x, _)| x == open)));
+    Ok(partition.block_of(closed) == partition.block_of(open) && !options_end_there)
 }
 
 /// What one partition allows at best, without learning: the optimal policy of its abstract
@@ -375,6 +407,10 @@ struct Ceiling {
     /// `V*(start) − V^π(start)` of the lifted abstract optimum.
     loss_start: f64,
     near_optimal: bool,
+    /// The loss of the best policy constant on the blocks that block-wise policy iteration
+    /// finds ([`best_blockwise`]), for the partition the learner starts from only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    improved_loss_start: Option<f64>,
 }
 
 /// The tolerances of the ceiling grid: every δ with every ε.
@@ -383,6 +419,140 @@ const CEILING_EPSILONS: [f64; 4] = [0.0, 0.5, 1.0, 3.0];
 /// Residual at which the ceilings' policy evaluations stop.
 const CEILING_TOLERANCE: f64 = 1e-6;
 
+/// The discounted occupancy of the decision states under the state policy `policy` from
+/// `start`: `d = d₀ + F_πᵀ d`.
+fn occupancy(dynamics: &Dynamics, policy: &[Option<usize>], start: &[(StateId, f64)]) -> Vec<f64> {
+    let n = dynamics.n_states();
+    let terminal = dynamics.terminal();
+    let mut d = vec![0.0; n];
+    let mut next = vec![0.0; n];
+    for _ in 0..1_000_000 {
+        next.iter_mut().for_each(|x| *x = 0.0);
+        for &(s, p) in start {
+            next[s.index()] += p;
+        }
+        for s in StateId::all(n) {
+            let w = d[s.index()];
+            if w == 0.0 || terminal.contains(s) {
+                continue;
+            }
+            if let Some(c) = policy[s.index()] {
+                for &(x, f) in dynamics.choice(c).row(s) {
+                    next[x.index()] += w * f;
+                }
+            }
+        }
+        let change = d.iter().zip(&next).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        std::mem::swap(&mut d, &mut next);
+        if change <= 1e-12 {
+            break;
+        }
+    }
+    d
+}
+
+/// One block-wise improvement step: every non-terminal block of `smdp` takes the choice
+/// (among those all its states can start) with the largest `Σ_{s∈B} d(s) Q(s, c)`, where
+/// `d` is the occupancy under the state policy `policy` and `Q(s, c) = R(s, c) + Σ F(x|s, c)
+/// values(x)`; `current` (if any) wins ties.
+fn block_step(
+    dynamics: &Dynamics,
+    smdp: &AbstractSmdp,
+    start: &[(StateId, f64)],
+    policy: &[Option<usize>],
+    values: &[f64],
+    current: Option<&[Option<usize>]>,
+) -> Vec<Option<usize>> {
+    let d = occupancy(dynamics, policy, start);
+    (0..smdp.n_blocks())
+        .map(|b| {
+            let block = hirl_mdp::BlockId::new(b);
+            if smdp.is_terminal(block) {
+                return None;
+            }
+            let states = smdp.states(block);
+            let score = |c: usize| -> f64 {
+                let m = dynamics.choice(c);
+                states.iter().map(|&s| d[s.index()] * m.backup(s, values)).sum()
+            };
+            let mut best: Option<(usize, f64)> = current.and_then(|p| p[b]).map(|c| (c, score(c)));
+            for choice in smdp.choices(block) {
+                let q = score(choice.choice);
+                if best.is_none_or(|(_, top)| q > top + 1e-12) {
+                    best = Some((choice.choice, q));
+                }
+            }
+            best.map(|(c, _)| c)
+        })
+        .collect()
+}
+
+/// Block-wise policy iteration on the original MDP: evaluate the lifted `block_policy` on
+/// every state and apply [`block_step`] with its values and occupancy, until no block
+/// changes or for at most `IMPROVE_ROUNDS` rounds. A policy constant on blocks is not
+/// improved monotonically by this rule, so the best start value seen is returned.
+fn improve_blockwise(
+    dynamics: &Dynamics,
+    smdp: &AbstractSmdp,
+    start: &[(StateId, f64)],
+    mut block_policy: Vec<Option<usize>>,
+) -> Result<f64> {
+    let mut best = f64::NEG_INFINITY;
+    let mut warm: Option<Vec<f64>> = None;
+    for _ in 0..IMPROVE_ROUNDS {
+        let lifted = smdp.lift_policy(&block_policy);
+        let eval = evaluate_choices(dynamics, &lifted, CEILING_TOLERANCE, 1_000_000, warm.as_deref())?;
+        if !eval.converged {
+            bail!("policy evaluation did not converge (residual {})", eval.residual);
+        }
+        best = best.max(expected_value(&eval.values, start));
+        let next = block_step(dynamics, smdp, start, &lifted, &eval.values, Some(&block_policy));
+        warm = Some(eval.values);
+        if next == block_policy {
+            break;
+        }
+        block_policy = next;
+    }
+    Ok(best)
+}
+
+/// Rounds of [`improve_blockwise`] at most.
+const IMPROVE_ROUNDS: usize = 50;
+
+/// The best start value of a policy constant on the blocks of `smdp` that block-wise policy
+/// iteration finds from two starts: the lifted abstract optimum `abstract_policy`, and the
+/// optimal policy projected on the blocks (each block takes the choice with the largest
+/// occupancy-weighted `Q*` under the optimal policy, [`block_step`] with `V*`).
+fn best_blockwise(
+    dynamics: &Dynamics,
+    smdp: &AbstractSmdp,
+    start: &[(StateId, f64)],
+    abstract_policy: Vec<Option<usize>>,
+    v_star: &[f64],
+) -> Result<f64> {
+    let optimal: Vec<Option<usize>> = StateId::all(dynamics.n_states())
+        .map(|s| {
+            if dynamics.terminal().contains(s) {
+                return None;
+            }
+            let mut best: Option<(usize, f64)> = None;
+            for (c, m) in dynamics.choices().iter().enumerate() {
+                if m.available().contains(s) {
+                    let q = m.backup(s, v_star);
+                    if best.is_none_or(|(_, top)| q > top) {
+                        best = Some((c, q));
+                    }
+                }
+            }
+            best.map(|(c, _)| c)
+        })
+        .collect();
+    let projected = block_step(dynamics, smdp, start, &optimal, v_star, None);
+    let a = improve_blockwise(dynamics, smdp, start, abstract_policy)?;
+    let b = improve_blockwise(dynamics, smdp, start, projected)?;
+    Ok(a.max(b))
+}
+
 /// [`Ceiling`] of every partition of the grid, for the options (`options`, without the
 /// primitives), for the options and arm actions of `dynamics` (which has both) and for
 /// its primitives.
@@ -390,9 +560,10 @@ fn ceilings(
     options: &Dynamics,
     dynamics: &Dynamics,
     model: &GridWorld,
-    v_star_start: f64,
+    v_star: &[f64],
     settings: &Settings,
 ) -> Result<Vec<Ceiling>> {
+    let v_star_start = expected_value(v_star, &model.initial_distribution());
     let option_ids: Vec<usize> = (0..options.n_choices()).collect();
     let primitive_ids: Vec<usize> = (0..dynamics.n_choices())
         .filter(|&c| matches!(dynamics.choice(c).choice(), Choice::Primitive(_)))
@@ -432,6 +603,14 @@ fn ceilings(
                 // a fresh evaluation for every row, to a tolerance far below the losses
                 let value = StartValue::new(dynamics, start.clone(), CEILING_TOLERANCE)
                     .evaluate(&smdp.lift_policy(&solution.policy))?;
+                let learners_start = stable_for == "options"
+                    && delta == settings.partition.delta
+                    && epsilon == settings.partition.epsilon;
+                let improved_loss_start = if learners_start {
+                    Some(v_star_start - best_blockwise(dynamics, &smdp, &start, solution.policy, v_star)?)
+                } else {
+                    None
+                };
                 rows.push(Ceiling {
                     stable_for,
                     delta,
@@ -439,6 +618,7 @@ fn ceilings(
                     blocks: partition.n_blocks(),
                     loss_start: v_star_start - value,
                     near_optimal: value >= floor,
+                    improved_loss_start,
                 });
             }
         }
@@ -676,7 +856,9 @@ fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop:
     let v_star = ValueIteration::new(settings.gamma).epsilon(1e-10).solve(&model)?.values;
     let optimal_value_start = expected_value(&v_star, &model.initial_distribution());
     let dynamics = options.dynamics(&model, true)?;
-    let ceilings = ceilings(&d, &dynamics, &model, optimal_value_start, settings)?;
+    let ceilings = ceilings(&d, &dynamics, &model, &v_star, settings)?;
+    let partition = refined.into_partition();
+    let delivery_locked = delivery_locked(&model, &dynamics, &partition)?;
     let spec = TaskSpec {
         index,
         object,
@@ -684,15 +866,16 @@ fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop:
         optimal_value_start,
         phase1_reused: reused,
         phase1_blocks: p1.n_blocks(),
-        initial_blocks: refined.n_blocks(),
+        initial_blocks: partition.n_blocks(),
         options_dropped_starts: dropped,
         ceilings,
+        delivery_locked,
     };
     Ok(NewTask {
         spec,
         model,
         options,
-        partition: refined.into_partition(),
+        partition,
         v_star,
         dynamics,
     })
@@ -1291,6 +1474,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     let speedup_pf = speedup(0, 2);
     let speedup_of = speedup(0, 1);
     let ceiling = summarise_ceilings(&out.tasks);
+    let locked = out.tasks.iter().filter(|t| t.delivery_locked).count();
     let final_ceiling_loss = median_of(part.iter().map(|r| r.ceiling_loss_start).collect());
     let final_ceiling_near = part.iter().filter(|r| r.ceiling_near_optimal).count();
 
@@ -1318,6 +1502,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             "partition": summaries[2],
         },
         "abstract_optimum": ceiling,
+        "tasks_delivery_locked": locked,
         "abstract_optimum_final": {
             "loss_start_median": final_ceiling_loss,
             "runs_near_optimal": final_ceiling_near,
@@ -1533,6 +1718,30 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             out.tasks.len()
         )?;
     }
+    let start_row = ceiling.iter().find(|c| {
+        c.stable_for == "options" && c.delta == settings.partition.delta && c.epsilon == settings.partition.epsilon
+    });
+    if let Some(c) = start_row {
+        let improved: Vec<f64> = out
+            .tasks
+            .iter()
+            .filter_map(|t| t.ceilings.iter().find_map(|x| x.improved_loss_start))
+            .collect();
+        writeln!(
+            r,
+            "\nFor the partition (c) starts from (δ = {}, ε = {}, {} blocks): the best policy constant on its \
+             blocks that block-wise policy iteration finds, from the lifted optimum and from the optimal \
+             policy projected on the blocks, loses {} at the start (median); in {} of {} tasks the drop \
+             cell's closed and open loaded hands share a block and no option ends in the open one, so \
+             that no policy constant on the blocks can deliver.",
+            c.delta,
+            c.epsilon,
+            num(c.blocks_median),
+            num(median_of(improved)),
+            locked,
+            out.tasks.len()
+        )?;
+    }
     writeln!(
         r,
         "\nThe same for (c)'s final blocks and action sets: loss at the start {} (median over runs), \
@@ -1706,6 +1915,48 @@ mod tests {
     /// A small run of the three learners on one task: steps counted, curves ordered and
     /// ending at the run's total, greedy values never above the optimum, the partition
     /// report filled in, and the same seed giving the same runs.
+    #[test]
+    fn delivery_is_locked_where_the_loaded_hands_of_the_drop_cell_share_a_block() {
+        let world = domain("three_rooms.ron").unwrap();
+        let Task::PickAndDrop { drop, .. } = *world.task() else {
+            panic!("three_rooms.ron is a pick-and-drop world")
+        };
+        let dynamics = Dynamics::with_primitives(&world, 0.99).unwrap();
+        let n = world.n_states();
+        let at = |layer: usize| {
+            world
+                .state_id(GridState::At {
+                    place: Place::Cell(drop),
+                    hand: Hand::ALL[layer],
+                })
+                .unwrap()
+        };
+        let singletons = hirl_mdp::Partition::discrete(n).unwrap();
+        assert!(!delivery_locked(&world, &dynamics, &singletons).unwrap());
+        // the two loaded hands on the drop cell in one block, every other state alone
+        let mut labels: Vec<usize> = (0..n).collect();
+        labels[at(2).index()] = at(3).index();
+        let lumped = hirl_mdp::Partition::from_labels(&labels).unwrap();
+        assert!(delivery_locked(&world, &dynamics, &lumped).unwrap());
+        // and, as the rule says, no policy constant on those blocks delivers: the best one
+        // (value iteration on the states with the two choices tied) never ends
+        let smdp = AbstractSmdp::new(&dynamics, &lumped, &(0..dynamics.n_choices()).collect::<Vec<_>>()).unwrap();
+        let v_star = ValueIteration::new(0.99).epsilon(1e-10).solve(&world).unwrap().values;
+        let start = world.initial_distribution();
+        let abstract_policy = smdp.value_iteration(1e-10, 1_000_000).unwrap().policy;
+        let best = best_blockwise(&dynamics, &smdp, &start, abstract_policy, &v_star).unwrap();
+        assert!((best - worst_value(0.99)).abs() < 1e-3, "{best}");
+        // the empty hands on the drop cell in one block lock nothing
+        let mut labels: Vec<usize> = (0..n).collect();
+        labels[at(1).index()] = at(0).index();
+        let other = hirl_mdp::Partition::from_labels(&labels).unwrap();
+        assert!(!delivery_locked(&world, &dynamics, &other).unwrap());
+        let smdp = AbstractSmdp::new(&dynamics, &other, &(0..dynamics.n_choices()).collect::<Vec<_>>()).unwrap();
+        let abstract_policy = smdp.value_iteration(1e-10, 1_000_000).unwrap().policy;
+        let best = best_blockwise(&dynamics, &smdp, &start, abstract_policy, &v_star).unwrap();
+        assert!(best > worst_value(0.99) + 10.0, "{best}");
+    }
+
     #[test]
     fn small_transfer_run_counts_steps_and_reports_the_bound() {
         let mut s = Settings::full(3);

@@ -43,8 +43,8 @@ use hirl_mdp::{
 };
 use hirl_partition::{
     AbstractSmdp, CanonicalPartition, Disagreement, Dynamics, Exploration, OptionSet, PartitionLearner,
-    PartitionLearning, Phase1, PieceValues, SubgoalOptions, choice_indices, evaluate_choices, expected_value,
-    reward_refinement,
+    PartitionLearning, Phase1, PieceValues, SubgoalOptions, choice_indices, evaluate_choices, expected_value, refine,
+    reward_refinement, split_by_rewards,
 };
 use hirl_subgoals::{SubgoalDiscovery, SubgoalParams};
 use rand::RngExt;
@@ -159,6 +159,10 @@ pub(crate) struct PartitionSettings {
     disagreement: Disagreement,
     piece_values: PieceValues,
     tighten: bool,
+    /// Whether phase 2 also makes the blocks ε-homogeneous in the rewards of the primitive
+    /// actions (the refinement after it stays the options'): a block then never lumps a
+    /// state where Drop delivers with one where it does not.
+    primitive_rewards: bool,
 }
 
 impl Settings {
@@ -192,6 +196,7 @@ impl Settings {
                 disagreement: Disagreement::SameState,
                 piece_values: PieceValues::Parent,
                 tighten: false,
+                primitive_rewards: false,
             },
             near_optimal_fraction: 0.05,
             eval_every: 10,
@@ -259,6 +264,13 @@ impl Settings {
                         &[("0", false), ("false", false), ("1", true), ("true", true)],
                     )?
                 }
+                "primitive_rewards" => {
+                    self.partition.primitive_rewards = one_of(
+                        key,
+                        value,
+                        &[("0", false), ("false", false), ("1", true), ("true", true)],
+                    )?
+                }
                 "learning_rate" => self.learner.learning_rate = number(|x| x > 0.0 && x <= 1.0, "in (0, 1]")?,
                 "alpha_exponent" => self.learner.alpha_exponent = Some(number(|x| x > 0.5 && x <= 1.0, "in (0.5, 1]")?),
                 "tasks" => self.tasks = count()?,
@@ -275,7 +287,8 @@ impl Settings {
                 }
                 _ => bail!(
                     "unknown trial setting {key:?} (tasks, seeds, episodes, initial_q, delta, epsilon, epsilon_p, \
-                     piece_values, subgoal_hands, first_task, tighten, learning_rate, alpha_exponent)"
+                     piece_values, subgoal_hands, first_task, tighten, primitive_rewards, learning_rate, \
+                     alpha_exponent)"
                 ),
             }
         }
@@ -357,6 +370,8 @@ struct TaskSpec {
     options_dropped_starts: usize,
     /// What partitions of this task allow at best, for a grid of tolerances.
     ceilings: Vec<Ceiling>,
+    /// What the blocks (c) starts from allow at best.
+    start_ceiling: StartCeiling,
     /// Whether no policy constant on the blocks (c) starts from can deliver
     /// ([`delivery_locked`]).
     delivery_locked: bool,
@@ -407,10 +422,64 @@ struct Ceiling {
     /// `V*(start) − V^π(start)` of the lifted abstract optimum.
     loss_start: f64,
     near_optimal: bool,
-    /// The loss of the best policy constant on the blocks that block-wise policy iteration
-    /// finds ([`best_blockwise`]), for the partition the learner starts from only.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    improved_loss_start: Option<f64>,
+}
+
+/// [`Ceiling`] of the partition the learner starts from, and beside it the loss of the best
+/// policy constant on its blocks that block-wise policy iteration finds
+/// ([`best_blockwise`]).
+#[derive(Debug, Clone, Serialize)]
+struct StartCeiling {
+    blocks: usize,
+    loss_start: f64,
+    near_optimal: bool,
+    improved_loss_start: f64,
+}
+
+/// The optimal policy of `smdp`, lifted to the states, and its exact value at `start`
+/// (evaluated afresh to `CEILING_TOLERANCE`).
+fn lifted_optimum(
+    dynamics: &Dynamics,
+    smdp: &AbstractSmdp,
+    start: &[(StateId, f64)],
+) -> Result<(Vec<Option<usize>>, f64)> {
+    let solution = smdp.value_iteration(1e-10, 1_000_000)?;
+    if !solution.converged {
+        bail!(
+            "value iteration on an abstract SMDP did not converge (residual {})",
+            solution.residual
+        );
+    }
+    let value =
+        StartValue::new(dynamics, start.to_vec(), CEILING_TOLERANCE).evaluate(&smdp.lift_policy(&solution.policy))?;
+    Ok((solution.policy, value))
+}
+
+/// [`StartCeiling`] of `partition`, every block offering every choice all its states can
+/// start.
+fn start_ceiling(
+    dynamics: &Dynamics,
+    partition: &hirl_mdp::Partition,
+    model: &GridWorld,
+    v_star: &[f64],
+    settings: &Settings,
+) -> Result<StartCeiling> {
+    let start = model.initial_distribution();
+    let v_star_start = expected_value(v_star, &start);
+    let every: Vec<usize> = (0..dynamics.n_choices()).collect();
+    let smdp = AbstractSmdp::new(dynamics, partition, &every)?;
+    let (policy, value) = lifted_optimum(dynamics, &smdp, &start)?;
+    let improved = best_blockwise(dynamics, &smdp, &start, policy, v_star)?;
+    Ok(StartCeiling {
+        blocks: partition.n_blocks(),
+        loss_start: v_star_start - value,
+        near_optimal: value
+            >= near_optimal_floor(
+                v_star_start,
+                worst_value(settings.gamma),
+                settings.near_optimal_fraction,
+            ),
+        improved_loss_start: v_star_start - improved,
+    })
 }
 
 /// The tolerances of the ceiling grid: every δ with every ε.
@@ -596,21 +665,7 @@ fn ceilings(
             for epsilon in CEILING_EPSILONS {
                 let partition = reward_refinement(base, ids, &p1, epsilon, delta)?.into_partition();
                 let smdp = AbstractSmdp::new(dynamics, &partition, &every)?;
-                let solution = smdp.value_iteration(1e-10, 1_000_000)?;
-                if !solution.converged {
-                    bail!("value iteration on the abstract SMDP (δ {delta}, ε {epsilon}) did not converge");
-                }
-                // a fresh evaluation for every row, to a tolerance far below the losses
-                let value = StartValue::new(dynamics, start.clone(), CEILING_TOLERANCE)
-                    .evaluate(&smdp.lift_policy(&solution.policy))?;
-                let learners_start = stable_for == "options"
-                    && delta == settings.partition.delta
-                    && epsilon == settings.partition.epsilon;
-                let improved_loss_start = if learners_start {
-                    Some(v_star_start - best_blockwise(dynamics, &smdp, &start, solution.policy, v_star)?)
-                } else {
-                    None
-                };
+                let (_, value) = lifted_optimum(dynamics, &smdp, &start)?;
                 rows.push(Ceiling {
                     stable_for,
                     delta,
@@ -618,7 +673,6 @@ fn ceilings(
                     blocks: partition.n_blocks(),
                     loss_start: v_star_start - value,
                     near_optimal: value >= floor,
-                    improved_loss_start,
                 });
             }
         }
@@ -852,13 +906,26 @@ fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop:
     } else {
         Phase1::new(delta)?.combine(&d, &ids)?
     };
-    let refined = reward_refinement(&d, &ids, &p1, settings.partition.epsilon, delta)?;
     let v_star = ValueIteration::new(settings.gamma).epsilon(1e-10).solve(&model)?.values;
     let optimal_value_start = expected_value(&v_star, &model.initial_distribution());
     let dynamics = options.dynamics(&model, true)?;
+    let refined = if settings.partition.primitive_rewards {
+        // the options' and the primitives' rewards, then δ-stability for the options
+        let every: Vec<usize> = (0..dynamics.n_choices()).collect();
+        let in_dynamics: Vec<usize> = every
+            .iter()
+            .copied()
+            .filter(|&c| matches!(dynamics.choice(c).choice(), Choice::Option(_)))
+            .collect();
+        let split = split_by_rewards(&dynamics, &every, &p1, settings.partition.epsilon)?;
+        refine(&dynamics, &in_dynamics, &split, delta)?.blocks
+    } else {
+        reward_refinement(&d, &ids, &p1, settings.partition.epsilon, delta)?
+    };
     let ceilings = ceilings(&d, &dynamics, &model, &v_star, settings)?;
     let partition = refined.into_partition();
     let delivery_locked = delivery_locked(&model, &dynamics, &partition)?;
+    let start_ceiling = start_ceiling(&dynamics, &partition, &model, &v_star, settings)?;
     let spec = TaskSpec {
         index,
         object,
@@ -869,6 +936,7 @@ fn new_task(p: &Prepared, settings: &Settings, index: usize, object: Cell, drop:
         initial_blocks: partition.n_blocks(),
         options_dropped_starts: dropped,
         ceilings,
+        start_ceiling,
         delivery_locked,
     };
     Ok(NewTask {
@@ -1157,13 +1225,7 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
     );
     let t3 = l.theorem3(&goal, 0.0)?;
     // what the final blocks and action sets allow at best (see `Ceiling`)
-    let smdp = l.abstract_smdp()?;
-    let solution = smdp.value_iteration(1e-10, 1_000_000)?;
-    if !solution.converged {
-        bail!("value iteration on the final abstract SMDP did not converge");
-    }
-    let ceiling_value = StartValue::new(dynamics, t.model.initial_distribution(), CEILING_TOLERANCE)
-        .evaluate(&smdp.lift_policy(&solution.policy))?;
+    let (_, ceiling_value) = lifted_optimum(dynamics, &l.abstract_smdp()?, &t.model.initial_distribution())?;
     let floor = near_optimal_floor(
         t.spec.optimal_value_start,
         worst_value(settings.gamma),
@@ -1502,6 +1564,12 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             "partition": summaries[2],
         },
         "abstract_optimum": ceiling,
+        "abstract_optimum_start": {
+            "blocks_median": median_of(out.tasks.iter().map(|t| t.start_ceiling.blocks as f64).collect()),
+            "loss_start_median": median_of(out.tasks.iter().map(|t| t.start_ceiling.loss_start).collect()),
+            "improved_loss_start_median": median_of(out.tasks.iter().map(|t| t.start_ceiling.improved_loss_start).collect()),
+            "tasks_near_optimal": out.tasks.iter().filter(|t| t.start_ceiling.near_optimal).count(),
+        },
         "tasks_delivery_locked": locked,
         "abstract_optimum_final": {
             "loss_start_median": final_ceiling_loss,
@@ -1718,26 +1786,20 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             out.tasks.len()
         )?;
     }
-    let start_row = ceiling.iter().find(|c| {
-        c.stable_for == "options" && c.delta == settings.partition.delta && c.epsilon == settings.partition.epsilon
-    });
-    if let Some(c) = start_row {
-        let improved: Vec<f64> = out
-            .tasks
-            .iter()
-            .filter_map(|t| t.ceilings.iter().find_map(|x| x.improved_loss_start))
-            .collect();
+    {
+        let of = |f: fn(&StartCeiling) -> f64| median_of(out.tasks.iter().map(|t| f(&t.start_ceiling)).collect());
         writeln!(
             r,
-            "\nFor the partition (c) starts from (δ = {}, ε = {}, {} blocks): the best policy constant on its \
-             blocks that block-wise policy iteration finds, from the lifted optimum and from the optimal \
-             policy projected on the blocks, loses {} at the start (median); in {} of {} tasks the drop \
-             cell's closed and open loaded hands share a block and no option ends in the open one, so \
-             that no policy constant on the blocks can deliver.",
-            c.delta,
-            c.epsilon,
-            num(c.blocks_median),
-            num(median_of(improved)),
+            "\nThe partition (c) starts from ({} blocks, median): its lifted abstract optimum loses {} at the \
+             start (median), near-optimal in {} of {} tasks; the best policy constant on its blocks that \
+             block-wise policy iteration finds, from the lifted optimum and from the optimal policy projected \
+             on the blocks, loses {}; in {} of {} tasks the drop cell's closed and open loaded hands share a \
+             block and no option ends in the open one, so that no policy constant on the blocks can deliver.",
+            num(of(|c| c.blocks as f64)),
+            num(of(|c| c.loss_start)),
+            out.tasks.iter().filter(|t| t.start_ceiling.near_optimal).count(),
+            out.tasks.len(),
+            num(of(|c| c.improved_loss_start)),
             locked,
             out.tasks.len()
         )?;

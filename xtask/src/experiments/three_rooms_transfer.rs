@@ -26,7 +26,8 @@
 //! map's task; `navigate`: from the start to the drop cell without the arm, the paper's
 //! "move from a fixed starting location to a particular goal point", see
 //! [`FirstTaskKind`]), `tighten` (`0` or `1`, see
-//! `PartitionLearning::tighten`), `learning_rate` (the constant step size of all three
+//! `PartitionLearning::tighten`), `primitive_rewards` (`0` or `1`: phase 2 also
+//! ε-homogeneous in the primitive actions' rewards), `learning_rate` (the constant step size of all three
 //! learners) and `alpha_exponent` (in `(0.5, 1]`: step sizes `1/n^ω` per entry instead of
 //! the constant, for all three), for example
 //! `THREE_ROOMS_TRANSFER_TRIAL=tasks=20,seeds=3,episodes=3000,initial_q=model`; the pairs
@@ -1921,9 +1922,11 @@ mod tests {
         assert_eq!(full.subgoal_hands, SubgoalHands::Discovered);
         assert_eq!(full.first_task_kind, FirstTaskKind::PickAndDrop);
         assert!(!full.partition.tighten);
+        assert!(!full.partition.primitive_rewards);
         let v = full
-            .with_trial("piece_values=states,subgoal_hands=all,tighten=1,first_task=navigate")
+            .with_trial("piece_values=states,subgoal_hands=all,tighten=1,first_task=navigate,primitive_rewards=1")
             .unwrap();
+        assert!(v.partition.primitive_rewards);
         assert_eq!(v.first_task_kind, FirstTaskKind::Navigate);
         assert_eq!(v.partition.piece_values, PieceValues::States);
         assert_eq!(v.subgoal_hands, SubgoalHands::All);
@@ -1939,6 +1942,7 @@ mod tests {
             "alpha_exponent=0.5",
             "learning_rate=0",
             "tighten=yes",
+            "primitive_rewards=2",
             "piece_values=own",
             "subgoal_hands=2",
             "first_task=navigation",

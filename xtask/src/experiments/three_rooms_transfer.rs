@@ -715,6 +715,8 @@ struct PartitionReport {
     refinement_threshold: f64,
     theorem3_holds: bool,
     theorem3_min_reach: f64,
+    /// Theorem 3's condition on the blocks and action sets the learner starts from.
+    theorem3_holds_start: bool,
     /// [`Ceiling`]'s loss at the start for the final blocks and their action sets.
     ceiling_loss_start: f64,
     ceiling_near_optimal: bool,
@@ -1212,6 +1214,12 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
         initial_q(settings, dynamics),
     )?;
     let initial_blocks = l.n_blocks();
+    let goal = StateSet::from_mask(
+        StateId::all(t.model.n_states())
+            .map(|s| t.model.is_terminal(s))
+            .collect(),
+    );
+    let t3_start = l.theorem3(&goal, 0.0)?;
     let mut rng = rng_stream(settings.seed, run_stream(settings, t.spec.index, seed, 2));
     let mut tr = Tracker::new(dynamics, &t.model, settings);
     for _ in 0..settings.episodes {
@@ -1219,11 +1227,6 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
         tr.record(ep.total_reward, l.total_steps(), || Ok(l.greedy_indices()))?;
     }
     let report = l.value_report(&t.v_star, 1e-10)?;
-    let goal = StateSet::from_mask(
-        StateId::all(t.model.n_states())
-            .map(|s| t.model.is_terminal(s))
-            .collect(),
-    );
     let t3 = l.theorem3(&goal, 0.0)?;
     // what the final blocks and action sets allow at best (see `Ceiling`)
     let (_, ceiling_value) = lifted_optimum(dynamics, &l.abstract_smdp()?, &t.model.initial_distribution())?;
@@ -1248,6 +1251,7 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
         refinement_threshold: l.threshold(),
         theorem3_holds: t3.holds,
         theorem3_min_reach: t3.min_reach,
+        theorem3_holds_start: t3_start.holds,
         ceiling_loss_start: t.spec.optimal_value_start - ceiling_value,
         ceiling_near_optimal: ceiling_value >= floor,
     });
@@ -1530,6 +1534,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     let policy_loss = median_of(part.iter().map(|r| r.policy_loss).collect());
     let no_common = part.iter().filter(|r| r.blocks_without_common_optimum > 0).count();
     let theorem3 = part.iter().filter(|r| r.theorem3_holds).count();
+    let theorem3_start = part.iter().filter(|r| r.theorem3_holds_start).count();
     let speedup = |a: usize, b: usize| match (summaries[a].steps_median, summaries[b].steps_median) {
         (Some(x), Some(y)) if y > 0.0 => Some(x / y),
         _ => None,
@@ -1558,6 +1563,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         "runs_within_bound": within,
         "policy_loss_start": policy_loss,
         "runs_theorem3_holds": theorem3,
+        "runs_theorem3_holds_start": theorem3_start,
         "runs_with_blocks_without_common_optimum": no_common,
         "learners": {
             "flat": summaries[0],
@@ -1756,7 +1762,9 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     )?;
     writeln!(
         r,
-        "| runs where theorem 3's condition holds (δ = 0) | {theorem3} / {} | — |\n",
+        "| runs where theorem 3's condition holds (δ = 0): at the end / at the start, each state choosing \
+         among its block's choices | {theorem3} / {} and {theorem3_start} / {} | — |\n",
+        part.len(),
         part.len()
     )?;
     writeln!(r, "## What the partitions allow at best\n")?;

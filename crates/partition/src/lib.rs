@@ -9,7 +9,7 @@
 //! - [`Dynamics`]: the choices (options, primitive actions) in the compact form the
 //!   partitioning reads.
 //! - Phase 1 ([`Phase1`]): per-option initial blocks, δ-stability (equation 8) by
-//!   splitter-based [`refine`]ment, intersection across the options in use and a final
+//!   splitter-based [`refine`](fn@refine)ment, intersection across the options in use and a final
 //!   refinement; adding an option reuses the other options' partitions. With δ = 0 the
 //!   coarsest stochastic bisimulation in O(m log n).
 //! - Phase 2 ([`reward_refinement`]): ε reward homogeneity (equation 9).

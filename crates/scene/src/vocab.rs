@@ -3,7 +3,7 @@
 //! actions between them.
 //!
 //! Every state type has a lossless, checked conversion to and from a dense
-//! [`StateId`](hirl_mdp::StateId), so that solvers see indices and users see typed states.
+//! [`StateId`], so that solvers see indices and users see typed states.
 //!
 //! # Counting the states
 //!

@@ -16,7 +16,7 @@
 //!   ([`Subgoals`], from [`SubgoalDiscovery::exhaustive`] or
 //!   [`SubgoalDiscovery::monte_carlo`]);
 //! - a baseline: betweenness centrality of the transition graph (Brandes) and its local
-//!   maxima ([`betweenness`], [`local_maxima`]; Şimşek & Barto 2008).
+//!   maxima ([`betweenness`](fn@betweenness), [`local_maxima`]; Şimşek & Barto 2008).
 //!
 //! ```
 //! use hirl_mdp::{FiniteMdp, DeterministicPolicy, ActionId, StateId, rng_stream};

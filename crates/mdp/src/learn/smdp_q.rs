@@ -61,7 +61,7 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
     /// [`Smdp::option_models`]); `params.initial_q` is not used.
     ///
     /// # Errors
-    /// Invalid parameters; [`MdpError::InvalidParameter`] naming `initial_q` when `initial`
+    /// Invalid parameters; [`MdpError::InvalidParameter`](crate::MdpError::InvalidParameter) naming `initial_q` when `initial`
     /// gives a value that is not finite for an available pair.
     ///
     /// # Complexity

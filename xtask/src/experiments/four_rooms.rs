@@ -4,10 +4,10 @@
 use super::Context;
 use super::subgoal_common::{Learning, domain, learn, num};
 use crate::plot::{self, Heatmap};
-use anyhow::{Context as _, Result};
+use anyhow::{Context as _, Result, bail};
 use hirl_gridworld::{Cell, Task};
 use hirl_mdp::{Mdp, StateId};
-use hirl_subgoals::{SubgoalDiscovery, SubgoalParams, TransitionGraph, betweenness, local_maxima};
+use hirl_subgoals::{Aggregate, SubgoalDiscovery, SubgoalParams, TransitionGraph, betweenness, local_maxima};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -97,7 +97,17 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         max_steps: 1000,
         exploring_starts: true,
     };
-    let params = SubgoalParams::new(SPREAD);
+    let mut params = SubgoalParams::new(SPREAD);
+    // `FOUR_ROOMS_TRIAL=aggregate=max` takes each state's largest ratio over its positions
+    // instead of their mean (the reported figures use the mean)
+    let aggregate = match std::env::var("FOUR_ROOMS_TRIAL").ok().as_deref() {
+        None | Some("") | Some("aggregate=mean") => "mean",
+        Some("aggregate=max") => {
+            params.aggregate = Aggregate::Max;
+            "max"
+        }
+        Some(other) => bail!("FOUR_ROOMS_TRIAL must be aggregate=mean or aggregate=max, not {other:?}"),
+    };
     let config = Config {
         seed: ctx.seed,
         domain: "fixtures/domains/four_rooms.ron",
@@ -105,7 +115,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         learning_rng_streams: "pair k (0-based) learns from stream k",
         pairs: PAIRS.iter().map(|&(s, g)| [[s.0, s.1], [g.0, g.1]]).collect(),
         self_loops: "skip",
-        aggregate: "mean",
+        aggregate,
         horizon: base.n_states(),
         tolerance: params.tolerance.unwrap_or(0.0),
         rho_rule: format!("mean + {SPREAD} standard deviations of the ratios, per pair"),

@@ -380,8 +380,8 @@ struct TaskSpec {
 
 /// Whether a partition locks delivery out for every policy constant on its blocks. Only
 /// Drop in the state "drop cell, arm open, holding" delivers, and no move leaves or enters
-/// that state (an open hand drops its load before it moves, so a loaded open arm stays):
-/// a decision is taken there only after OpenArm in "drop cell, arm closed, holding" or at
+/// that state (a load is carried only in a closed hand: a move with a loaded open arm
+/// leaves the agent in place): a decision is taken there only after OpenArm in "drop cell, arm closed, holding" or at
 /// the end of an option. Where the two states share a block and no option ends in the open
 /// one, the block's one choice is either OpenArm, which repeats in the open state as a
 /// no-op for ever, or not OpenArm, which never opens the arm there.

@@ -720,6 +720,9 @@ struct PartitionReport {
     /// [`Ceiling`]'s loss at the start for the final blocks and their action sets.
     ceiling_loss_start: f64,
     ceiling_near_optimal: bool,
+    /// The same for the best block policy that [`best_blockwise`] finds on those blocks.
+    blockwise_loss_start: f64,
+    blockwise_near_optimal: bool,
 }
 
 /// The lowest value any policy can have: −1 per step forever.
@@ -1229,7 +1232,10 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
     let report = l.value_report(&t.v_star, 1e-10)?;
     let t3 = l.theorem3(&goal, 0.0)?;
     // what the final blocks and action sets allow at best (see `Ceiling`)
-    let (_, ceiling_value) = lifted_optimum(dynamics, &l.abstract_smdp()?, &t.model.initial_distribution())?;
+    let smdp = l.abstract_smdp()?;
+    let start = t.model.initial_distribution();
+    let (abstract_policy, ceiling_value) = lifted_optimum(dynamics, &smdp, &start)?;
+    let blockwise_value = best_blockwise(dynamics, &smdp, &start, abstract_policy, &t.v_star)?;
     let floor = near_optimal_floor(
         t.spec.optimal_value_start,
         worst_value(settings.gamma),
@@ -1254,6 +1260,8 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
         theorem3_holds_start: t3_start.holds,
         ceiling_loss_start: t.spec.optimal_value_start - ceiling_value,
         ceiling_near_optimal: ceiling_value >= floor,
+        blockwise_loss_start: t.spec.optimal_value_start - blockwise_value,
+        blockwise_near_optimal: blockwise_value >= floor,
     });
     Ok(r)
 }
@@ -1545,6 +1553,8 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     let locked = out.tasks.iter().filter(|t| t.delivery_locked).count();
     let final_ceiling_loss = median_of(part.iter().map(|r| r.ceiling_loss_start).collect());
     let final_ceiling_near = part.iter().filter(|r| r.ceiling_near_optimal).count();
+    let final_blockwise_loss = median_of(part.iter().map(|r| r.blockwise_loss_start).collect());
+    let final_blockwise_near = part.iter().filter(|r| r.blockwise_near_optimal).count();
 
     let metrics = serde_json::json!({
         "steps_to_near_optimal": {
@@ -1581,6 +1591,8 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         "abstract_optimum_final": {
             "loss_start_median": final_ceiling_loss,
             "runs_near_optimal": final_ceiling_near,
+            "blockwise_loss_start_median": final_blockwise_loss,
+            "blockwise_runs_near_optimal": final_blockwise_near,
         },
         "first_task": first,
         "tasks": out.tasks,
@@ -1816,9 +1828,13 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     writeln!(
         r,
         "\nThe same for (c)'s final blocks and action sets: loss at the start {} (median over runs), \
-         near-optimal in {} of {} runs ((c)'s greedy policy at the end: {} of {}).\n",
+         near-optimal in {} of {} runs; the best block policy block-wise policy iteration finds there: \
+         loss {}, near-optimal in {} of {} ((c)'s greedy policy at the end: {} of {}).\n",
         num(final_ceiling_loss),
         final_ceiling_near,
+        part.len(),
+        num(final_blockwise_loss),
+        final_blockwise_near,
         part.len(),
         summaries[2].near_optimal_at_end,
         summaries[2].runs

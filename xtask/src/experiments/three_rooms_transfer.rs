@@ -423,6 +423,9 @@ struct Ceiling {
     /// `V*(start) − V^π(start)` of the lifted abstract optimum.
     loss_start: f64,
     near_optimal: bool,
+    /// The same for the best block policy [`best_blockwise`] finds.
+    blockwise_loss_start: f64,
+    blockwise_near_optimal: bool,
 }
 
 /// [`Ceiling`] of the partition the learner starts from, and beside it the loss of the best
@@ -666,7 +669,13 @@ fn ceilings(
             for epsilon in CEILING_EPSILONS {
                 let partition = reward_refinement(base, ids, &p1, epsilon, delta)?.into_partition();
                 let smdp = AbstractSmdp::new(dynamics, &partition, &every)?;
-                let (_, value) = lifted_optimum(dynamics, &smdp, &start)?;
+                let (policy, value) = lifted_optimum(dynamics, &smdp, &start)?;
+                // the primitives' partitions are the states themselves: nothing to search
+                let blockwise = if stable_for == "primitives" {
+                    value
+                } else {
+                    best_blockwise(dynamics, &smdp, &start, policy, v_star)?
+                };
                 rows.push(Ceiling {
                     stable_for,
                     delta,
@@ -674,6 +683,8 @@ fn ceilings(
                     blocks: partition.n_blocks(),
                     loss_start: v_star_start - value,
                     near_optimal: value >= floor,
+                    blockwise_loss_start: v_star_start - blockwise,
+                    blockwise_near_optimal: blockwise >= floor,
                 });
             }
         }
@@ -1490,6 +1501,8 @@ struct CeilingSummary {
     blocks_median: f64,
     loss_start_median: f64,
     tasks_near_optimal: usize,
+    blockwise_loss_start_median: f64,
+    tasks_blockwise_near_optimal: usize,
 }
 
 /// The ceilings of the tasks, cell by cell of the grid (every task has the same grid).
@@ -1507,6 +1520,8 @@ fn summarise_ceilings(tasks: &[TaskSpec]) -> Vec<CeilingSummary> {
                 blocks_median: median_of(cells.iter().map(|c| c.blocks as f64).collect()),
                 loss_start_median: median_of(cells.iter().map(|c| c.loss_start).collect()),
                 tasks_near_optimal: cells.iter().filter(|c| c.near_optimal).count(),
+                blockwise_loss_start_median: median_of(cells.iter().map(|c| c.blockwise_loss_start).collect()),
+                tasks_blockwise_near_optimal: cells.iter().filter(|c| c.blockwise_near_optimal).count(),
             }
         })
         .collect()
@@ -1792,18 +1807,23 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     )?;
     writeln!(
         r,
-        "| stable for | δ | ε | blocks (median) | loss at the start (median) | tasks near-optimal |\n| --- | --- | --- | --- | --- | --- |"
+        "| stable for | δ | ε | blocks (median) | lifted optimum: loss at the start (median) | tasks near-optimal | \
+         block-wise search: loss at the start (median) | tasks near-optimal |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- |"
     )?;
     for c in &ceiling {
         writeln!(
             r,
-            "| {} | {} | {} | {} | {} | {} / {} |",
+            "| {} | {} | {} | {} | {} | {} / {} | {} | {} / {} |",
             c.stable_for,
             c.delta,
             c.epsilon,
             num(c.blocks_median),
             num(c.loss_start_median),
             c.tasks_near_optimal,
+            out.tasks.len(),
+            num(c.blockwise_loss_start_median),
+            c.tasks_blockwise_near_optimal,
             out.tasks.len()
         )?;
     }

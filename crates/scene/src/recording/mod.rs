@@ -623,6 +623,16 @@ fn drop_spikes(
             }
         })
     };
+    // the motion of piece `p` at its first frame (`from_start`) or its last: `Motion::of`
+    // reads the 2 ANCHOR frames there
+    let motion_at_end = |p: (usize, usize, usize), from_start: bool| {
+        let frames: Vec<usize> = if from_start {
+            (p.0..=p.1).take(2 * ANCHOR).collect()
+        } else {
+            (p.0..=p.1).rev().take(2 * ANCHOR).collect()
+        };
+        Motion::of(positions, times, &frames)
+    };
     // A short piece that no long piece touches (a gap or an end of the track on either side
     // of it and of the short pieces it touches), beside long pieces at rest at one place:
     // the nearest long piece on each side, with no gap between them longer than the gap
@@ -646,12 +656,7 @@ fn drop_spikes(
         // the place where a long piece rests at its end next to the short piece, if it
         // rests: the anchor there, when its motion is slower than `still_speed`
         let rest = |p: (usize, usize, usize), from_start: bool| -> Option<(usize, Point3)> {
-            let frames: Vec<usize> = if from_start {
-                (p.0..=p.1).collect()
-            } else {
-                (p.0..=p.1).rev().collect()
-            };
-            let m = Motion::of(positions, times, &frames);
+            let m = motion_at_end(p, from_start);
             let speed = m.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
             (speed < params.still_speed).then_some((m.frame, m.position))
         };
@@ -753,12 +758,7 @@ fn drop_spikes(
             (l, r) => l.or(r),
         };
         if let Some(x) = nearest {
-            let frames: Vec<usize> = if x.0 < me.0 {
-                (x.0..=x.1).rev().collect()
-            } else {
-                (x.0..=x.1).collect()
-            };
-            let motion = Motion::of(positions, times, &frames);
+            let motion = motion_at_end(x, x.0 > me.0);
             let (mut off, mut worst) = (0, 0.0f64);
             // the acceleration allowance grows from the long piece's sample next to the
             // short piece, where the body was last seen on its motion

@@ -209,6 +209,12 @@ impl Settings {
         }
     }
 
+    /// The least start value of a near-optimal policy on a task whose optimal start value
+    /// is `v_star` (see [`near_optimal_floor`]).
+    fn near_optimal_floor(&self, v_star: f64) -> f64 {
+        near_optimal_floor(v_star, worst_value(self.gamma), self.near_optimal_fraction)
+    }
+
     /// Applies the `key=value` overrides of `THREE_ROOMS_TRANSFER_TRIAL` (see the module
     /// documentation).
     fn with_trial(mut self, spec: &str) -> Result<Self> {
@@ -476,12 +482,7 @@ fn start_ceiling(
     Ok(StartCeiling {
         blocks: partition.n_blocks(),
         loss_start: v_star_start - value,
-        near_optimal: value
-            >= near_optimal_floor(
-                v_star_start,
-                worst_value(settings.gamma),
-                settings.near_optimal_fraction,
-            ),
+        near_optimal: value >= settings.near_optimal_floor(v_star_start),
         improved_loss_start: v_star_start - improved,
     })
 }
@@ -652,11 +653,7 @@ fn ceilings(
         })
         .collect();
     let every: Vec<usize> = (0..dynamics.n_choices()).collect();
-    let floor = near_optimal_floor(
-        v_star_start,
-        worst_value(settings.gamma),
-        settings.near_optimal_fraction,
-    );
+    let floor = settings.near_optimal_floor(v_star_start);
     let start = model.initial_distribution();
     let mut rows = Vec::new();
     for (stable_for, base, ids) in [
@@ -1247,11 +1244,7 @@ fn run_partition(t: &NewTask, settings: &Settings, seed: usize) -> Result<RunRes
     let start = t.model.initial_distribution();
     let (abstract_policy, ceiling_value) = lifted_optimum(dynamics, &smdp, &start)?;
     let blockwise_value = best_blockwise(dynamics, &smdp, &start, abstract_policy, &t.v_star)?;
-    let floor = near_optimal_floor(
-        t.spec.optimal_value_start,
-        worst_value(settings.gamma),
-        settings.near_optimal_fraction,
-    );
+    let floor = settings.near_optimal_floor(t.spec.optimal_value_start);
     let mut r = tr.finish(t, settings, seed, "partition", l.total_steps());
     r.partition = Some(PartitionReport {
         initial_blocks,
@@ -1474,8 +1467,7 @@ fn summarise(runs: &[RunResult], tasks: &[TaskSpec], settings: &Settings) -> Lea
         .map(|r| (r.final_value_start - v_min) / (tasks[r.task].optimal_value_start - v_min))
         .sum::<f64>()
         / runs.len().max(1) as f64;
-    let floor =
-        |r: &RunResult| near_optimal_floor(tasks[r.task].optimal_value_start, v_min, settings.near_optimal_fraction);
+    let floor = |r: &RunResult| settings.near_optimal_floor(tasks[r.task].optimal_value_start);
     let steady: Vec<(bool, Option<f64>)> = runs.iter().map(|r| steadiness(&r.curve, floor(r))).collect();
     let near_optimal_at_end = steady.iter().filter(|s| s.0).count();
     let shares: Vec<f64> = steady.iter().filter_map(|s| s.1).collect();

@@ -19,9 +19,12 @@ fn as_str(v: &[String]) -> Vec<&str> {
     v.iter().map(String::as_str).collect()
 }
 
-/// A folder with the short task-1 fixture recording only.
+/// A new folder with the short task-1 fixture recording only (one per call: tests run in
+/// parallel, and copying into a folder another test reads from would truncate its file).
 fn recordings() -> PathBuf {
-    let dir = scratch_sub("recordings");
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = scratch_sub(&format!("recordings-{k}"));
     std::fs::copy(
         fixtures().join("recordings/task1_short.csv"),
         dir.join("task1_short.csv"),

@@ -225,6 +225,14 @@ pub enum MdpError {
     /// An option has an empty initiation set.
     #[error("the option's initiation set is empty")]
     EmptyInitiation,
+    /// An option is chosen in a state outside its initiation set, or does not exist.
+    #[error("option {option} cannot start in state {state}")]
+    OptionUnavailable {
+        /// The state.
+        state: StateId,
+        /// The option.
+        option: OptionId,
+    },
     /// Something is wrong with one option of an SMDP.
     #[error("option {option}: {source}")]
     InOption {

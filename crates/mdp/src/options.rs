@@ -284,6 +284,12 @@ impl OptionModel {
         }
     }
 
+    /// Number of states of the model this was computed on.
+    #[inline]
+    pub fn n_states(&self) -> usize {
+        self.rows.len()
+    }
+
     /// `R(s, o)`; zero outside the option's domain.
     #[inline]
     pub fn reward(&self, s: StateId) -> f64 {
@@ -623,6 +629,15 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
         }
     }
 
+    /// The slot of a choice, `None` for a choice this SMDP does not have (an action or
+    /// option out of range, or a primitive when primitives are excluded).
+    pub fn try_index_of(&self, c: Choice) -> Option<usize> {
+        match c {
+            Choice::Primitive(a) => (self.primitives && a.index() < self.model.n_actions()).then(|| a.index()),
+            Choice::Option(o) => (o.index() < self.options.len()).then(|| self.index_of(c)),
+        }
+    }
+
     /// The choice in a slot.
     pub fn choice_at(&self, i: usize) -> Choice {
         let a = if self.primitives { self.model.n_actions() } else { 0 };
@@ -633,8 +648,11 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
         }
     }
 
-    /// Whether `c` can be chosen in `s`.
+    /// Whether `c` can be chosen in `s` (false for a state or choice out of range).
     pub fn is_available(&self, s: StateId, c: Choice) -> bool {
+        if s.index() >= self.model.n_states() {
+            return false;
+        }
         match c {
             Choice::Primitive(a) => self.primitives && !self.model.is_terminal(s) && self.model.is_available(s, a),
             Choice::Option(o) => self.options.get(o.index()).is_some_and(|opt| opt.can_start(s)),
@@ -652,14 +670,29 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
     /// steps have been taken.
     ///
     /// # Errors
-    /// [`MdpError::UnavailableAction`] when `c` cannot be chosen in `s`.
+    /// [`MdpError::StateOutOfRange`] for a state the model does not have,
+    /// [`MdpError::UnavailableAction`] or [`MdpError::OptionUnavailable`] when `c` cannot
+    /// be chosen in `s`, [`MdpError::InvalidParameter`] for `max_steps = 0`.
     pub fn execute(&self, s: StateId, c: Choice, gamma: f64, max_steps: usize, rng: &mut impl Rng) -> Result<Outcome> {
+        let n_states = self.model.n_states();
+        if s.index() >= n_states {
+            return Err(MdpError::StateOutOfRange {
+                state: s.index() as u64,
+                n_states,
+            });
+        }
+        if max_steps == 0 {
+            return Err(MdpError::InvalidParameter {
+                name: "max_steps",
+                value: 0.0,
+                expected: "must be at least 1",
+            });
+        }
         if !self.is_available(s, c) {
-            let action = match c {
-                Choice::Primitive(a) => a,
-                Choice::Option(o) => ActionId(o.0),
-            };
-            return Err(MdpError::UnavailableAction { state: s, action });
+            return Err(match c {
+                Choice::Primitive(action) => MdpError::UnavailableAction { state: s, action },
+                Choice::Option(option) => MdpError::OptionUnavailable { state: s, option },
+            });
         }
         let mut out = Outcome {
             next: s,

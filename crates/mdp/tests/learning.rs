@@ -203,3 +203,60 @@ fn smdp_without_primitives_needs_a_choice_everywhere() {
     let err = Smdp::new(&mdp, vec![only_from_zero], false).unwrap_err();
     assert_eq!(err, hirl_mdp::MdpError::StateWithoutAction { state: StateId(1) });
 }
+
+#[test]
+fn choices_and_states_the_smdp_does_not_have_are_refused_not_aliased() {
+    let n = 4;
+    let mdp = corridor(n);
+    let smdp = Smdp::new(&mdp, vec![run_right(&mdp, n)], true).unwrap();
+    // every entry starts at a value that names its state and slot
+    let mut agent =
+        SmdpQLearner::with_initial_values(&smdp, params(), |s, c| (10 * s.index() + smdp.index_of(c)) as f64).unwrap();
+    let (s0, s1) = (StateId(0), StateId(1));
+    assert_eq!(agent.get(s0, Choice::Option(OptionId(0))), Some(2.0));
+    // option 1 and action 2 do not exist: their slots would run into state 1's row
+    assert_eq!(agent.get(s0, Choice::Option(OptionId(1))), None);
+    assert_eq!(agent.get(s0, Choice::Primitive(ActionId(2))), None);
+    assert_eq!(agent.get(StateId(99), Choice::Primitive(ActionId(0))), None);
+    agent.set(s0, Choice::Option(OptionId(1)), 99.0);
+    agent.set(StateId(99), Choice::Primitive(ActionId(0)), 99.0);
+    assert_eq!(agent.row(s1), &[10.0, 11.0, 12.0]);
+    assert_eq!(smdp.try_index_of(Choice::Option(OptionId(1))), None);
+    assert_eq!(smdp.try_index_of(Choice::Option(OptionId(0))), Some(2));
+    assert!(!smdp.is_available(StateId(99), Choice::Primitive(ActionId(0))));
+    let mut rng = rng_stream(1, 0);
+    assert_eq!(
+        agent.episode_from(StateId(99), &mut rng).unwrap_err().to_string(),
+        "state 99 is out of range: the MDP has 4 states"
+    );
+    // an option that cannot start names the option, not an action
+    let from_two = MarkovOption::new(
+        &mdp,
+        StateSet::from_states(n, [StateId(2)]).unwrap(),
+        DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect()),
+        (0..n).map(|s| if s + 1 == n { 1.0 } else { 0.0 }).collect(),
+    )
+    .unwrap();
+    let smdp = Smdp::new(&mdp, vec![from_two], true).unwrap();
+    let run = |s, c, max| smdp.execute(s, c, 0.9, max, &mut rng_stream(2, 0)).map(|o| o.steps);
+    assert_eq!(
+        run(s0, Choice::Option(OptionId(0)), 10).unwrap_err().to_string(),
+        "option 0 cannot start in state 0"
+    );
+    assert_eq!(
+        run(s0, Choice::Option(OptionId(3)), 10).unwrap_err().to_string(),
+        "option 3 cannot start in state 0"
+    );
+    assert_eq!(
+        run(StateId(9), Choice::Primitive(ActionId(0)), 10)
+            .unwrap_err()
+            .to_string(),
+        "state 9 is out of range: the MDP has 4 states"
+    );
+    assert_eq!(
+        run(StateId(2), Choice::Option(OptionId(0)), 0).unwrap_err().to_string(),
+        "parameter max_steps = 0 is invalid: must be at least 1"
+    );
+    // one step at most: the option stops after it whether or not it reached its goal
+    assert_eq!(run(StateId(2), Choice::Option(OptionId(0)), 1).unwrap(), 1);
+}

@@ -220,7 +220,7 @@ impl<'m, M: Mdp + ?Sized> QLearner<'m, M> {
     /// Runs one episode from `start`.
     ///
     /// # Panics
-    /// If the model breaks the rules of [`Mdp`] (a non-terminal state without an available
+    /// If `start` is not a state of the model, or if the model breaks the rules of [`Mdp`] (a non-terminal state without an available
     /// action); stored models cannot, computed ones are checked by
     /// [`check_model`](crate::check_model).
     pub fn episode_from(&mut self, start: StateId, rng: &mut impl Rng) -> Episode {

@@ -2,7 +2,7 @@
 
 use super::{QLearning, Visits, epsilon_greedy_among};
 use crate::StateId;
-use crate::error::Result;
+use crate::error::{MdpError, Result};
 use crate::learn::Episode;
 use crate::model::Mdp;
 use crate::options::{Choice, Smdp};
@@ -61,7 +61,7 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
     /// [`Smdp::option_models`]); `params.initial_q` is not used.
     ///
     /// # Errors
-    /// Invalid parameters; [`MdpError::InvalidParameter`](crate::MdpError::InvalidParameter) naming `initial_q` when `initial`
+    /// Invalid parameters; [`MdpError::InvalidParameter`] naming `initial_q` when `initial`
     /// gives a value that is not finite for an available pair.
     ///
     /// # Complexity
@@ -106,16 +106,24 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
         &self.q[s.index() * self.width..(s.index() + 1) * self.width]
     }
 
-    /// `Q(s, c)`, or `None` when `c` cannot be chosen in `s`.
+    /// The entry of `(s, c)`, `None` for a state or choice the SMDP does not have.
+    fn slot(&self, s: StateId, c: Choice) -> Option<usize> {
+        let i = self.smdp.try_index_of(c)?;
+        (s.index() < self.q.len() / self.width.max(1)).then(|| s.index() * self.width + i)
+    }
+
+    /// `Q(s, c)`, or `None` when `c` cannot be chosen in `s` (or either is out of range).
     pub fn get(&self, s: StateId, c: Choice) -> Option<f64> {
-        let v = self.q[s.index() * self.width + self.smdp.index_of(c)];
+        let v = self.q[self.slot(s, c)?];
         (v != f64::NEG_INFINITY).then_some(v)
     }
 
     /// Sets `Q(s, c)` (for example from values learned on another representation).
-    /// Ignored when `c` cannot be chosen in `s` or `value` is not finite.
+    /// Ignored when `c` cannot be chosen in `s` (or either is out of range) or `value` is
+    /// not finite.
     pub fn set(&mut self, s: StateId, c: Choice, value: f64) {
-        let slot = &mut self.q[s.index() * self.width + self.smdp.index_of(c)];
+        let Some(i) = self.slot(s, c) else { return };
+        let slot = &mut self.q[i];
         if *slot != f64::NEG_INFINITY && value.is_finite() {
             *slot = value;
         }
@@ -154,10 +162,18 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
     /// Runs one episode from `start`, at most `max_steps` primitive steps long.
     ///
     /// # Errors
-    /// As [`SmdpQLearner::episode`].
+    /// [`MdpError::StateOutOfRange`] for a start the model does not have; otherwise as
+    /// [`SmdpQLearner::episode`].
     pub fn episode_from(&mut self, start: StateId, rng: &mut impl Rng) -> Result<Episode> {
         let p = self.params.clone();
         let model = self.smdp.model();
+        let n_states = model.n_states();
+        if start.index() >= n_states {
+            return Err(MdpError::StateOutOfRange {
+                state: start.index() as u64,
+                n_states,
+            });
+        }
         let mut ep = Episode::starting_at(start);
         if model.is_terminal(start) {
             ep.termination = Termination::Terminated;

@@ -98,6 +98,7 @@ impl AbstractSmdp {
         let mut choices = Vec::with_capacity(nb);
         let mut acc = vec![0.0f64; nb];
         let mut touched: Vec<usize> = Vec::new();
+        let mut seen = vec![false; nb];
         for (b, block) in partition.blocks().iter().enumerate() {
             let term = block.iter().all(|&s| dynamics.terminal().contains(s));
             terminal.push(term);
@@ -129,7 +130,8 @@ impl AbstractSmdp {
                     reward += w * m.reward(s);
                     for &(x, f) in m.row(s) {
                         let t = partition.block_of(x).index();
-                        if acc[t] == 0.0 {
+                        if !seen[t] {
+                            seen[t] = true;
                             touched.push(t);
                         }
                         acc[t] += w * f;
@@ -139,6 +141,7 @@ impl AbstractSmdp {
                 let transitions = touched.iter().map(|&t| (BlockId::new(t), acc[t])).collect();
                 for &t in &touched {
                     acc[t] = 0.0;
+                    seen[t] = false;
                 }
                 touched.clear();
                 list.push(BlockChoice {

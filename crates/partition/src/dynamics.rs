@@ -10,7 +10,7 @@
 //! [`OptionModel`] gives for [`MarkovOption::primitive`].
 
 use crate::error::{PartitionError, Result, check_range};
-use hirl_mdp::{ActionId, Choice, MarkovOption, Mdp, OptionId, OptionModel, StateId, StateSet};
+use hirl_mdp::{ActionId, Choice, MarkovOption, Mdp, MdpError, OptionId, OptionModel, StateId, StateSet};
 
 /// Tolerance on the row sums of `F`: a row may sum to at most `1 + ROW_TOLERANCE`.
 const ROW_TOLERANCE: f64 = 1e-9;
@@ -33,9 +33,17 @@ impl ChoiceModel {
     /// stops everywhere).
     ///
     /// # Errors
-    /// `gamma` outside `(0, 1]`.
+    /// `gamma` outside `(0, 1]`; [`MdpError::ActionOutOfRange`] for an action `mdp` does
+    /// not have.
     pub fn primitive<M: Mdp + ?Sized>(mdp: &M, a: ActionId, gamma: f64) -> Result<Self> {
         check_range("gamma", gamma, f64::MIN_POSITIVE, 1.0, "must be in (0, 1]")?;
+        if a.index() >= mdp.n_actions() {
+            return Err(MdpError::ActionOutOfRange {
+                action: a.index() as u64,
+                n_actions: mdp.n_actions(),
+            }
+            .into());
+        }
         let n = mdp.n_states();
         let mut available = StateSet::empty(n);
         let mut target = StateSet::empty(n);
@@ -86,7 +94,11 @@ impl ChoiceModel {
         target: StateSet,
     ) -> Result<Self> {
         let n = mdp.n_states();
-        for (what, found) in [("option", option.n_states()), ("option targets", target.n_states())] {
+        for (what, found) in [
+            ("option", option.n_states()),
+            ("option model", model.n_states()),
+            ("option targets", target.n_states()),
+        ] {
             if found != n {
                 return Err(PartitionError::StateCount {
                     what,
@@ -106,14 +118,16 @@ impl ChoiceModel {
             }
             start.push(entries.len());
         }
-        Ok(Self {
+        let built = Self {
             choice: Choice::Option(id),
             available: option.initiation().clone(),
             target,
             start,
             entries,
             reward,
-        })
+        };
+        built.validate()?;
+        Ok(built)
     }
 
     /// A model from compressed rows: `F(·|s,c)` is `entries[start[s]..start[s+1]]`.
@@ -132,6 +146,17 @@ impl ChoiceModel {
         reward: Vec<f64>,
     ) -> Result<Self> {
         let n = available.n_states();
+        if start.is_empty() {
+            return Err(PartitionError::BadRow {
+                choice: match choice {
+                    Choice::Primitive(a) => a.index(),
+                    Choice::Option(o) => o.index(),
+                },
+                state: StateId(0),
+                problem: "row starts are empty: they need one entry more than the states",
+                value: 0.0,
+            });
+        }
         for (what, found) in [
             ("choice targets", target.n_states()),
             ("row starts (one more than the states)", start.len().saturating_sub(1)),

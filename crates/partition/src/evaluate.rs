@@ -141,6 +141,9 @@ pub fn choice_indices(dynamics: &Dynamics, policy: &[Option<Choice>]) -> Result<
 }
 
 /// `Σ_s d(s) V(s)` for a sparse distribution `d` (an initial distribution).
+///
+/// # Panics
+/// If `distribution` names a state beyond `values`.
 pub fn expected_value(values: &[f64], distribution: &[(StateId, f64)]) -> f64 {
     distribution.iter().map(|&(s, p)| p * values[s.index()]).sum()
 }

@@ -559,8 +559,17 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     /// Runs one episode from `start`, at most `max_steps` primitive steps long.
     ///
     /// # Errors
-    /// As [`PartitionLearner::episode`].
+    /// [`MdpError::StateOutOfRange`] for a start the model does not have; otherwise as
+    /// [`PartitionLearner::episode`].
     pub fn episode_from(&mut self, start: StateId, rng: &mut impl Rng) -> Result<LearnerEpisode> {
+        let n_states = self.mdp.n_states();
+        if start.index() >= n_states {
+            return Err(MdpError::StateOutOfRange {
+                state: start.index() as u64,
+                n_states,
+            }
+            .into());
+        }
         let p = self.params.clone();
         let mut ep = LearnerEpisode {
             start,
@@ -1027,6 +1036,9 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     }
 
     /// The choices the block of `s` has been made stable for.
+    ///
+    /// # Panics
+    /// If `s` is not a state of the model.
     pub fn stability_set(&self, s: StateId) -> Vec<Choice> {
         let b = self.block_of[s.index()] as usize;
         (0..self.width)
@@ -1036,6 +1048,9 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     }
 
     /// The choices of the block of `s`.
+    ///
+    /// # Panics
+    /// If `s` is not a state of the model.
     pub fn action_set(&self, s: StateId) -> Vec<Choice> {
         let b = self.block_of[s.index()] as usize;
         (0..self.width)
@@ -1079,8 +1094,9 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
         &self.events
     }
 
-    /// Disagreements above the threshold whose best primitive action was already in the
-    /// block's action set (nothing to add) and that were not acted on by tightening.
+    /// Disagreements above the threshold that the paper's rule cannot act on: the state's
+    /// best primitive action is already in the block's stability set (nothing to add; not
+    /// counted when tightening acted on it instead), or is not among the block's choices.
     pub fn unresolved(&self) -> u64 {
         self.unresolved
     }
@@ -1092,19 +1108,22 @@ impl<'m, M: Mdp + ?Sized> PartitionLearner<'m, M> {
     }
 
     /// `max_c Q_P(block(s), c)`.
+    ///
+    /// # Panics
+    /// If `s` is not a state of the model.
     pub fn abstract_value(&self, s: StateId) -> f64 {
         self.block_value(self.block_of[s.index()] as usize)
     }
 
     /// `Q_P(block(s), c)`, or `None` when `c` is not in the action set of `s`'s block (or
-    /// is not a choice of this learner).
+    /// is not a choice of this learner, or `s` not a state of the model).
     pub fn abstract_q(&self, s: StateId, c: Choice) -> Option<f64> {
         let slot = match c {
             Choice::Primitive(a) if a.index() < self.n_actions => a.index(),
             Choice::Option(o) if o.index() < self.width - self.n_actions => self.n_actions + o.index(),
             _ => return None,
         };
-        let v = self.qp[self.block_of[s.index()] as usize * self.width + slot];
+        let v = self.qp[*self.block_of.get(s.index())? as usize * self.width + slot];
         (v != f64::NEG_INFINITY).then_some(v)
     }
 

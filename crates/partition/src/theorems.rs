@@ -73,15 +73,31 @@ pub struct Theorem2 {
 /// the original model (for example from hirl-mdp's value iteration).
 ///
 /// # Errors
-/// [`PartitionError::StateCount`] for `v_star` of the wrong length; invalid tolerance.
+/// [`PartitionError::StateCount`] for `v_star` or an abstract SMDP over another number of
+/// states; [`PartitionError::UnknownChoice`] for a choice of `smdp` that `dynamics` does
+/// not have (a sign that `smdp` was built from other dynamics); invalid tolerance.
 pub fn theorem2(dynamics: &Dynamics, smdp: &AbstractSmdp, v_star: &[f64], tolerance: f64) -> Result<Theorem2> {
     let n = dynamics.n_states();
-    if v_star.len() != n || smdp.partition().n_states() != n {
-        return Err(PartitionError::StateCount {
-            what: "optimal values",
-            expected: n,
-            found: v_star.len(),
-        });
+    for (what, found) in [
+        ("optimal values", v_star.len()),
+        ("the abstract SMDP's partition", smdp.partition().n_states()),
+    ] {
+        if found != n {
+            return Err(PartitionError::StateCount {
+                what,
+                expected: n,
+                found,
+            });
+        }
+    }
+    let n_choices = dynamics.n_choices();
+    for b in (0..smdp.n_blocks()).map(BlockId::new) {
+        if let Some(c) = smdp.choices(b).iter().find(|c| c.choice >= n_choices) {
+            return Err(PartitionError::UnknownChoice {
+                choice: c.choice,
+                n_choices,
+            });
+        }
     }
     let gamma = dynamics.gamma();
     let sol = smdp.value_iteration(tolerance, 1_000_000)?;
@@ -151,7 +167,7 @@ pub struct Theorem3 {
 /// Gauss–Seidel sweeps from zero (monotone, so the sweeps converge from below).
 ///
 /// # Errors
-/// [`PartitionError::StateCount`] for `choices` or `goal` of the wrong size; invalid
+/// [`PartitionError::StateCount`] for `choices`, `goal` or an option of the wrong size; invalid
 /// `gamma` or `delta`; [`PartitionError::UnavailableChoice`] for a choice that cannot
 /// start in its state or names an option that does not exist.
 ///
@@ -192,7 +208,10 @@ pub fn theorem3<M: Mdp + ?Sized>(
     if n == 0 {
         return Err(MdpError::NoStates.into());
     }
-    for (what, found) in [("choices", choices.len()), ("goal", goal.n_states())] {
+    for (what, found) in [("choices", choices.len()), ("goal", goal.n_states())]
+        .into_iter()
+        .chain(options.iter().map(|o| ("option", o.n_states())))
+    {
         if found != n {
             return Err(PartitionError::StateCount {
                 what,

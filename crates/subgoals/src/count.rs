@@ -13,9 +13,10 @@ const PARALLEL_STATES: usize = 32_768;
 pub struct CountParams {
     /// The largest `n` of equation 5 (`None`: the number of states, as in the paper).
     pub max_steps: Option<usize>,
-    /// Stop at the first `n` with `max_s |C^{n+1}(s) − C^n(s)| ≤ tolerance` (the paper's
-    /// `C^n = C^{n+1}`, with a tolerance for floating point); `None` always sums
-    /// `max_steps` terms.
+    /// Stop at the first `n` where the next term adds at most this much to every count,
+    /// `max_s C^{n+1}(s) ≤ tolerance`: the paper's "`C^n = C^{n+1}`" read as the sums
+    /// up to `n` and `n + 1` being equal (see the crate docs), with a tolerance for
+    /// floating point; `None` always sums `max_steps` terms.
     pub tolerance: Option<f64>,
 }
 
@@ -52,8 +53,8 @@ pub struct CountMetric {
     pub counts: Vec<f64>,
     /// The `n` of equation 5: terms summed.
     pub steps: usize,
-    /// Whether the sum stopped because `C^n = C^{n+1}` (within the tolerance) rather than
-    /// at `max_steps`.
+    /// Whether the sum stopped because its next term vanished (within the tolerance)
+    /// rather than at `max_steps`.
     pub stationary: bool,
     /// `Σ_{k=0}^{n−2} A^k(s)`: the expected number of times, summed over all start
     /// states, that a path is in `s` with two more steps to go — the weight of `s` as the
@@ -70,8 +71,11 @@ pub struct CountMetric {
 /// - `C^n(t) = Σ_{s ≠ t} K(t|s) A^{n−1}(s)`: `C^1(t) = Σ_{s ≠ t} P(t | s, π(s))` (eq. 3)
 ///   and `C^{n+1}(t) = Σ_{s ≠ t} P(t | s, π(s)) C^n(s)` (eq. 4), the likelihood,
 ///   accumulated over all start states, of arriving at `t` at step `n`;
-/// - `C(t) = Σ_{i=1..n} C^i(t)` (eq. 5), with `n` the first index where `C^n = C^{n+1}`
-///   (within [`CountParams::tolerance`]) or `n = |S|` ([`CountParams::max_steps`]).
+/// - `C(t) = Σ_{i=1..n} C^i(t)` (eq. 5), with `n` the first index where the sum stops
+///   changing, `Σ_{i≤n} C^i = Σ_{i≤n+1} C^i` (within [`CountParams::tolerance`]), or
+///   `n = |S|` ([`CountParams::max_steps`]). Where the policy's paths can go on for ever
+///   (a cycle), the terms never vanish and the sum runs to `|S|` terms, as the sampled
+///   paths run to `|S|` moves.
 ///
 /// `C(t)` is then the expected number of arrivals at `t`, summed over every start state:
 /// the number of paths through `t`, weighted by their likelihood. The only departure from
@@ -123,19 +127,14 @@ pub fn count_metric(chain: &PolicyChain, params: &CountParams) -> Result<CountMe
     let mut occupancy = vec![0.0; n];
     let mut arrivals = vec![0.0; n];
     let mut next_alive = vec![0.0; n];
-    let mut previous: Option<Vec<f64>> = None;
     let mut prev_alive: Option<Vec<f64>> = None;
     let mut steps = 0;
     let mut stationary = false;
     for step in 1..=horizon {
         product(chain, &alive, &mut arrivals, &mut next_alive);
-        if let (Some(prev), Some(tol)) = (&previous, params.tolerance) {
-            let diff = arrivals
-                .iter()
-                .zip(prev)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0f64, f64::max);
-            if diff <= tol {
+        if let Some(tol) = params.tolerance {
+            // the sum up to `step` would equal the sum up to `step − 1`
+            if arrivals.iter().all(|&a| a <= tol) {
                 stationary = true;
                 break;
             }
@@ -156,10 +155,6 @@ pub fn count_metric(chain: &PolicyChain, params: &CountParams) -> Result<CountMe
             &mut alive,
             std::mem::replace(&mut next_alive, spare_alive),
         ));
-        match &mut previous {
-            Some(prev) => prev.copy_from_slice(&arrivals),
-            None => previous = Some(arrivals.clone()),
-        }
     }
     Ok(CountMetric {
         counts,
@@ -203,25 +198,51 @@ mod tests {
     use hirl_mdp::{ActionId, DeterministicPolicy, FiniteMdp, StateId};
 
     #[test]
-    fn a_cycle_stops_when_the_counts_stop_changing() {
-        // 0 ↔ 1 for ever: C^n = (1, 1) for every n, so the sum stops at n = 1
+    fn a_cycle_runs_to_the_horizon_and_an_absorbed_chain_stops() {
+        // 0 ↔ 1 for ever: every term is (1, 1), the sum never stops changing, so it runs
+        // to n = |S| = 2 terms, as a sampled path runs to |S| moves
         let mut b = FiniteMdp::builder(2, 1);
         b.transition(0, 0, 1, 1.0, 0.0).transition(1, 0, 0, 1.0, 0.0);
         let m = b.build().unwrap();
         let pi = DeterministicPolicy::new(vec![Some(ActionId(0)); 2]);
         let chain = PolicyChain::new(&m, &pi, SelfLoops::Skip).unwrap();
         let c = count_metric(&chain, &CountParams::default()).unwrap();
-        assert_eq!((c.counts.clone(), c.steps, c.stationary), (vec![1.0, 1.0], 1, true));
-        // without the stopping rule: |S| = 2 terms
+        assert_eq!((c.counts.clone(), c.steps, c.stationary), (vec![2.0, 2.0], 2, false));
+        assert_eq!(c.occupancy, vec![1.0, 1.0]);
+        // a longer horizon: one arrival per state and step
         let c = count_metric(
             &chain,
             &CountParams {
-                max_steps: None,
-                tolerance: None,
+                max_steps: Some(5),
+                tolerance: Some(1e-9),
             },
         )
         .unwrap();
-        assert_eq!((c.counts, c.steps, c.stationary), (vec![2.0, 2.0], 2, false));
+        assert_eq!((c.counts, c.steps, c.stationary), (vec![5.0, 5.0], 5, false));
+        // 0 → 1 → 2 → 3 (terminal) of 6 states: the terms vanish after three steps and
+        // the sum stops there, well before |S|
+        let mut b = FiniteMdp::builder(6, 1);
+        b.transition(0, 0, 1, 1.0, 0.0)
+            .transition(1, 0, 2, 1.0, 0.0)
+            .transition(2, 0, 3, 1.0, 0.0)
+            .transition(4, 0, 3, 1.0, 0.0)
+            .transition(5, 0, 3, 1.0, 0.0)
+            .terminal(3);
+        let m = b.build().unwrap();
+        let pi = DeterministicPolicy::new(vec![
+            Some(ActionId(0)),
+            Some(ActionId(0)),
+            Some(ActionId(0)),
+            None,
+            Some(ActionId(0)),
+            Some(ActionId(0)),
+        ]);
+        let chain = PolicyChain::new(&m, &pi, SelfLoops::Skip).unwrap();
+        let c = count_metric(&chain, &CountParams::default()).unwrap();
+        assert_eq!(
+            (c.counts, c.steps, c.stationary),
+            (vec![0.0, 1.0, 2.0, 5.0, 0.0, 0.0], 3, true)
+        );
     }
 
     #[test]

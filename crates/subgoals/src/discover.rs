@@ -3,7 +3,7 @@
 use crate::bound::CountBound;
 use crate::chain::{PolicyChain, SelfLoops};
 use crate::count::{CountParams, count_metric};
-use crate::error::{Result, check_range};
+use crate::error::{Result, SubgoalError, check_range};
 use crate::ratio::{Aggregate, ratios_along_paths, ratios_exhaustive};
 use hirl_mdp::{Mdp, Policy, StateId, StateSet};
 use rand::Rng;
@@ -20,7 +20,7 @@ pub struct SubgoalParams {
     /// The horizon `H`: most moves of a path and most terms of equation 5 (`None`: the
     /// number of states).
     pub max_steps: Option<usize>,
-    /// The exhaustive sum stops when `C^n = C^{n+1}` within this (see [`CountParams`]).
+    /// The exhaustive sum stops when its next term is at most this (see [`CountParams`]).
     pub tolerance: Option<f64>,
 }
 
@@ -40,7 +40,7 @@ impl SubgoalParams {
     /// Checks the parameters.
     ///
     /// # Errors
-    /// [`SubgoalError::InvalidParameter`](crate::SubgoalError::InvalidParameter) for
+    /// [`SubgoalError::InvalidParameter`] for
     /// `ρ ≤ 1` (or not finite) and for bad [`CountParams`].
     pub fn check(&self) -> Result<()> {
         check_range(
@@ -74,8 +74,8 @@ pub struct Subgoals {
     pub samples: usize,
     /// Exhaustive: terms of equation 5 summed; Monte Carlo: moves of the longest path.
     pub steps: usize,
-    /// Exhaustive: whether `C^n = C^{n+1}` stopped the sum; Monte Carlo: whether every
-    /// path ended before the horizon.
+    /// Exhaustive: whether the sum stopped because its next term vanished (rather than
+    /// at `n = |S|`); Monte Carlo: whether every path ended before the horizon.
     pub stationary: bool,
     /// The threshold used.
     pub rho: f64,
@@ -106,7 +106,7 @@ impl Subgoals {
     /// The same result thresholded at another `ρ`.
     ///
     /// # Errors
-    /// [`SubgoalError::InvalidParameter`](crate::SubgoalError::InvalidParameter) unless
+    /// [`SubgoalError::InvalidParameter`] unless
     /// `ρ > 1` and finite.
     pub fn with_rho(mut self, rho: f64) -> Result<Self> {
         check_range("rho", rho, rho.is_finite() && rho > 1.0, "must be finite and > 1")?;
@@ -241,7 +241,7 @@ impl SubgoalDiscovery {
     /// states.
     ///
     /// # Errors
-    /// [`SubgoalError::NoStartState`](crate::SubgoalError::NoStartState) when every state
+    /// [`SubgoalError::NoStartState`] when every state
     /// is terminal.
     pub fn sample_paths(&self, samples: usize, rng: &mut impl Rng) -> Result<Vec<Vec<StateId>>> {
         let h = self.horizon();
@@ -253,10 +253,79 @@ impl SubgoalDiscovery {
             .collect()
     }
 
+    /// Checks that every path is one the policy chain can take: not empty, every state in
+    /// the model, every move an edge of the chain (a stay is not a move, see
+    /// [`SelfLoops`]), and nothing after a move that ends the path.
+    ///
+    /// # Errors
+    /// [`SubgoalError::InvalidPath`] naming the first path and position that is not.
+    pub fn check_paths(&self, paths: &[Vec<StateId>]) -> Result<()> {
+        let n = self.chain.n_states();
+        let bad = |path: usize, position: usize, problem: String| SubgoalError::InvalidPath {
+            path,
+            position,
+            problem,
+        };
+        for (i, p) in paths.iter().enumerate() {
+            let Some(first) = p.first() else {
+                return Err(bad(i, 0, "the path is empty: it needs at least its start state".into()));
+            };
+            if first.index() >= n {
+                return Err(bad(
+                    i,
+                    0,
+                    format!("state {} is out of range: the model has {n} states", first.index()),
+                ));
+            }
+            let mut ended = false;
+            for (t, w) in p.windows(2).enumerate() {
+                let (from, to) = (w[0], w[1]);
+                if to.index() >= n {
+                    return Err(bad(
+                        i,
+                        t + 1,
+                        format!("state {} is out of range: the model has {n} states", to.index()),
+                    ));
+                }
+                if ended {
+                    return Err(bad(
+                        i,
+                        t + 1,
+                        format!("the path goes on after it ended in state {}", from.index()),
+                    ));
+                }
+                match self.chain.edges(from).iter().find(|e| e.next == to) {
+                    Some(e) => ended = e.ends,
+                    None => {
+                        return Err(bad(
+                            i,
+                            t + 1,
+                            format!(
+                                "state {} -> {} is not a move the policy can make (probability 0, or a stay)",
+                                from.index(),
+                                to.index()
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The sampled count metric of definition 3: `Ĉ(s) = (m / N) Σ_i c_i(s)`, with `c_i(s)`
     /// the arrivals of path `i` at `s` and `m` the number of start states (see
     /// [`crate::bound`]).
-    pub fn sampled_counts(&self, paths: &[Vec<StateId>]) -> Vec<f64> {
+    ///
+    /// # Errors
+    /// As [`SubgoalDiscovery::check_paths`].
+    pub fn sampled_counts(&self, paths: &[Vec<StateId>]) -> Result<Vec<f64>> {
+        self.check_paths(paths)?;
+        Ok(self.counts_of(paths))
+    }
+
+    /// [`SubgoalDiscovery::sampled_counts`] of paths already checked.
+    fn counts_of(&self, paths: &[Vec<StateId>]) -> Vec<f64> {
         let mut visits = vec![0u64; self.chain.n_states()];
         for p in paths {
             for s in p.iter().skip(1) {
@@ -271,11 +340,19 @@ impl SubgoalDiscovery {
     }
 
     /// Discovery from given paths: sampled counts and the ratios along the paths.
-    pub fn from_paths(&self, paths: &[Vec<StateId>]) -> Subgoals {
-        let counts = self.sampled_counts(paths);
+    ///
+    /// # Errors
+    /// As [`SubgoalDiscovery::check_paths`].
+    pub fn from_paths(&self, paths: &[Vec<StateId>]) -> Result<Subgoals> {
+        self.check_paths(paths)?;
+        Ok(self.discover_on_checked_paths(paths))
+    }
+
+    fn discover_on_checked_paths(&self, paths: &[Vec<StateId>]) -> Subgoals {
+        let counts = self.counts_of(paths);
         let ratios = ratios_along_paths(&counts, paths, self.params.aggregate);
         let h = self.horizon();
-        let steps = paths.iter().map(|p| p.len() - 1).max().unwrap_or(0);
+        let steps = paths.iter().map(|p| p.len().saturating_sub(1)).max().unwrap_or(0);
         Subgoals {
             subgoals: threshold(&ratios, self.params.rho),
             ratios,
@@ -297,7 +374,7 @@ impl SubgoalDiscovery {
     /// O(samples · H) at worst; O(total path length) in practice.
     pub fn monte_carlo(&self, samples: usize, rng: &mut impl Rng) -> Result<Subgoals> {
         let paths = self.sample_paths(samples, rng)?;
-        Ok(self.from_paths(&paths))
+        Ok(self.discover_on_checked_paths(&paths))
     }
 }
 

@@ -39,6 +39,16 @@ pub enum SubgoalError {
         /// The length given.
         found: usize,
     },
+    /// A path given to the Monte Carlo method is not a path of the policy chain.
+    #[error("path {path}, position {position}: {problem}")]
+    InvalidPath {
+        /// The path's index among those given.
+        path: usize,
+        /// The position in the path (0 is the start).
+        position: usize,
+        /// What is wrong there.
+        problem: String,
+    },
     /// An error of the core crate (an invalid policy, for example).
     #[error(transparent)]
     Mdp(#[from] MdpError),

@@ -43,8 +43,14 @@
 //!
 //! - **Counts** (eq. 3–5): `C^1(s) = Σ_{s'≠s} P(s|s', π(s'))`,
 //!   `C^{n+1}(s) = Σ_{s'≠s} P(s|s', π(s')) C^n(s')`, `C(s) = Σ_{i=1..n} C^i(s)` with `n` the
-//!   first index where `C^n = C^{n+1}` or `n = |S|`. Every state is a start state
-//!   (`C^1` sums over all `s'`); the equality is tested within a tolerance (default 1e-9).
+//!   first index where "`C^n = C^{n+1}`" or `n = |S|`. Every state is a start state
+//!   (`C^1` sums over all `s'`). The stopping rule is read as the sums up to `n` and
+//!   `n + 1` being equal, that is `C^{n+1} = 0`, tested within a tolerance (default 1e-9):
+//!   read as equal terms, it would stop a policy that cycles between two states after
+//!   one term (its terms are equal from the start) though its paths go on, and run an
+//!   asymmetric cycle to `|S|`; read as equal sums, both run to `|S|`, as the sampled
+//!   paths do, and on policies whose paths end the two readings stop within a few terms
+//!   of each other.
 //! - **Self-loops** ("the condition `s' ≠ s` prevents the counting of self loops"): by
 //!   default a stay is skipped, not a step of the path ([`SelfLoops::Skip`]); the literal
 //!   product, where a stay ends the path, is [`SelfLoops::Drop`].

@@ -6,7 +6,9 @@ mod common;
 use common::*;
 use hirl_gridworld::{GridState, Place};
 use hirl_mdp::{ActionId, DeterministicPolicy, FiniteMdp, Mdp, MdpError, StateId, rng_stream};
-use hirl_subgoals::{SubgoalDiscovery, SubgoalError, SubgoalParams, discover_exhaustive, discover_monte_carlo};
+use hirl_subgoals::{
+    Aggregate, SubgoalDiscovery, SubgoalError, SubgoalParams, discover_exhaustive, discover_monte_carlo,
+};
 
 #[test]
 fn the_same_seed_gives_the_same_subgoals_and_another_seed_other_samples() {
@@ -108,6 +110,97 @@ fn bad_parameters_and_policies_are_errors_naming_them() {
         SubgoalError::NoStartState
     );
     assert!(d.exhaustive().unwrap().subgoals.is_empty());
+}
+
+#[test]
+fn given_paths_must_be_paths_of_the_policy_chain() {
+    // 0 -> 1 -> 2 (terminal), and 3 -> 1; the policy takes action 0 everywhere
+    let mut b = FiniteMdp::builder(4, 1);
+    b.transition(0, 0, 1, 1.0, 0.0)
+        .transition(1, 0, 2, 1.0, 0.0)
+        .transition(3, 0, 1, 1.0, 0.0)
+        .terminal(2)
+        .initial_state(0);
+    let m = b.build().unwrap();
+    let pi = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(ActionId(0)), None, Some(ActionId(0))]);
+    let d = SubgoalDiscovery::new(&m, &pi, SubgoalParams::new(2.0)).unwrap();
+    let p = |v: &[u32]| v.iter().map(|&s| StateId(s)).collect::<Vec<_>>();
+    let good = vec![p(&[0, 1, 2]), p(&[3, 1, 2]), p(&[1])];
+    let found = d.from_paths(&good).unwrap();
+    // three start states, three paths: every arrival counts once
+    assert_eq!(found.counts, vec![0.0, 2.0, 2.0, 0.0]);
+    assert_eq!(d.sampled_counts(&good).unwrap(), found.counts);
+    assert_eq!(found.samples, 3);
+    let message = |paths: Vec<Vec<StateId>>| d.from_paths(&paths).unwrap_err().to_string();
+    assert_eq!(
+        message(vec![p(&[0, 1]), vec![]]),
+        "path 1, position 0: the path is empty: it needs at least its start state"
+    );
+    assert_eq!(
+        message(vec![p(&[0, 7])]),
+        "path 0, position 1: state 7 is out of range: the model has 4 states"
+    );
+    assert_eq!(
+        message(vec![p(&[9])]),
+        "path 0, position 0: state 9 is out of range: the model has 4 states"
+    );
+    assert_eq!(
+        message(vec![p(&[0, 2])]),
+        "path 0, position 1: state 0 -> 2 is not a move the policy can make (probability 0, or a stay)"
+    );
+    assert_eq!(
+        message(vec![p(&[0, 0, 1])]),
+        "path 0, position 1: state 0 -> 0 is not a move the policy can make (probability 0, or a stay)"
+    );
+    assert_eq!(
+        message(vec![p(&[3, 1, 2, 1])]),
+        "path 0, position 3: the path goes on after it ended in state 2"
+    );
+    assert!(d.sampled_counts(&[p(&[1, 0])]).is_err());
+    // sampled paths always pass the check
+    let sampled = d.sample_paths(50, &mut rng_stream(3, 0)).unwrap();
+    assert!(d.check_paths(&sampled).is_ok());
+}
+
+#[test]
+fn on_a_policy_that_cycles_the_exhaustive_method_is_the_limit_of_the_sampled_one() {
+    // 0 ↔ 1 for ever, 2 → 0, 3 → 1, nothing terminal: every path runs to H = |S| = 4 moves
+    let mut b = FiniteMdp::builder(4, 1);
+    b.transition(0, 0, 1, 1.0, 0.0)
+        .transition(1, 0, 0, 1.0, 0.0)
+        .transition(2, 0, 0, 1.0, 0.0)
+        .transition(3, 0, 1, 1.0, 0.0)
+        .initial_state(2);
+    let m = b.build().unwrap();
+    let pi = DeterministicPolicy::new(vec![Some(ActionId(0)); 4]);
+    for aggregate in [Aggregate::Mean, Aggregate::Max] {
+        let params = SubgoalParams {
+            aggregate,
+            ..SubgoalParams::new(2.0)
+        };
+        let d = SubgoalDiscovery::new(&m, &pi, params).unwrap();
+        let ex = d.exhaustive().unwrap();
+        assert_eq!(
+            (ex.counts.clone(), ex.steps, ex.stationary),
+            (vec![8.0, 8.0, 0.0, 0.0], 4, false)
+        );
+        let mc = d.monte_carlo(20_000, &mut rng_stream(1, 0)).unwrap();
+        for s in 0..4 {
+            assert!(
+                (ex.counts[s] - mc.counts[s]).abs() < 0.2,
+                "{s}: {:?} {:?}",
+                ex.counts,
+                mc.counts
+            );
+            match (ex.ratios[s], mc.ratios[s]) {
+                (Some(a), Some(b)) => assert!((a - b).abs() < 0.2 * a.max(1.0), "{s}: {a} {b}"),
+                (None, None) => {}
+                other => panic!("state {s}: exhaustive and sampled ratios differ: {other:?}"),
+            }
+        }
+        assert!(ex.ratios[0].is_some() && ex.ratios[1].is_some());
+        assert_eq!(ex.subgoals, mc.subgoals);
+    }
 }
 
 /// A computed model whose only state is terminal (stored models refuse to be built so).

@@ -177,7 +177,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         let (mut first, mut first_every) = (None, None);
         let mut curve = Vec::with_capacity(grid.len());
         for &n in &grid {
-            let f = discovery.from_paths(&paths[..n]).with_rho(rho)?;
+            let f = discovery.from_paths(&paths[..n])?.with_rho(rho)?;
             let c = found_count(&useful, &f.subgoals);
             curve.push(c);
             if first.is_none() && c == useful.len() {

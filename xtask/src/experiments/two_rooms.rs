@@ -286,7 +286,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     )?;
     writeln!(
         r,
-        "Discovery: exhaustive count metric (eq. 3–5, stays skipped, n ≤ |S| or C^n = C^(n+1) within 1e-9: {} terms), \
+        "Discovery: exhaustive count metric (eq. 3–5, stays skipped, summed until the next term is at most 1e-9 or n = |S|: {} terms), \
          gradient ratio over all paths weighted by likelihood (mean over positions), threshold ρ = mean + {SPREAD} \
          standard deviations of the ratios.\n",
         found.steps

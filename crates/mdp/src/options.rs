@@ -94,10 +94,18 @@ impl MarkovOption {
         while let Some(s) = stack.pop() {
             check_policy_at(model, &policy, s)?;
             let mut found = Vec::new();
-            policy.for_each_action(s, |a, _| {
+            policy.for_each_action(s, |a, pa| {
+                if pa <= 0.0 {
+                    return;
+                }
                 for t in model.transitions(s, a) {
                     let x = t.next;
-                    if !t.done && !model.is_terminal(x) && termination[x.index()] < 1.0 && !domain.contains(x) {
+                    if t.prob > 0.0
+                        && !t.done
+                        && !model.is_terminal(x)
+                        && termination[x.index()] < 1.0
+                        && !domain.contains(x)
+                    {
                         found.push(x);
                     }
                 }
@@ -465,7 +473,8 @@ fn dense<M: Mdp + ?Sized>(model: &M, option: &MarkovOption, gamma: f64) -> Resul
             for t in model.transitions(s, act) {
                 let w = pa * t.prob;
                 b[(i, 0)] += w * t.reward;
-                if t.done {
+                // an outcome of probability 0 may lead outside the domain
+                if t.done || w == 0.0 {
                     continue;
                 }
                 let x = t.next;
@@ -864,6 +873,31 @@ mod tests {
         assert!((de.transitions(StateId(1))[0].1 - f).abs() < 1e-12);
         // R = −E[1 + γ + … + γ^{k−1}] = −(1 − E[γ^k]) / (1 − γ)
         assert!((de.reward(StateId(1)) + (1.0 - f) / (1.0 - g)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn outcomes_of_probability_zero_do_not_widen_the_domain() {
+        // 0 → 1 surely, with a listed outcome of probability 0 to state 2, where the
+        // option's policy has no action; 1 is the subgoal
+        let mut b = FiniteMdp::builder(3, 1);
+        b.transition(0, 0, 1, 1.0, -1.0)
+            .transition(0, 0, 2, 0.0, -1.0)
+            .transition(2, 0, 0, 1.0, -1.0)
+            .transition(1, 0, 1, 1.0, 0.0);
+        let mdp = b.build().unwrap();
+        let o = MarkovOption::new(
+            &mdp,
+            StateSet::from_states(3, [StateId(0)]).unwrap(),
+            DeterministicPolicy::new(vec![Some(ActionId(0)), None, None]),
+            vec![0.0, 1.0, 0.0],
+        )
+        .unwrap();
+        assert_eq!(o.domain().iter().collect::<Vec<_>>(), vec![StateId(0)]);
+        for method in [ModelMethod::default(), ModelMethod::Dense] {
+            let m = OptionModel::compute(&mdp, &o, 0.9, method).unwrap();
+            assert_eq!(m.transitions(StateId(0)), &[(StateId(1), 0.9)]);
+            assert_eq!(m.reward(StateId(0)), -1.0);
+        }
     }
 
     #[test]

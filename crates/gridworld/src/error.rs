@@ -20,7 +20,7 @@ pub enum GridError {
     /// The domain has no floor.
     #[error("the domain has no floors")]
     NoFloors,
-    /// A floor has no rows or an empty first row.
+    /// A floor has no rows, or only empty ones.
     #[error("floor {floor} is empty")]
     EmptyFloor {
         /// The floor.

@@ -227,7 +227,7 @@ impl Layout {
         let mut stair_marks: Vec<(Cell, char)> = Vec::new();
         for (f, rows) in floors.iter().enumerate() {
             let cols = rows.first().map_or(0, |r| r.chars().count());
-            if rows.is_empty() || cols == 0 {
+            if rows.iter().all(String::is_empty) {
                 return Err(GridError::EmptyFloor { floor: f });
             }
             if rows.len() > usize::from(u16::MAX) || cols > usize::from(u16::MAX) || f > usize::from(u16::MAX) {
@@ -577,6 +577,24 @@ mod tests {
                 expected: 2,
                 found: 1
             }
+        );
+        // an empty first row before full ones is a ragged row, not an empty floor
+        assert_eq!(
+            Layout::parse(&[rows(&["", ".."])], &[]).unwrap_err(),
+            GridError::RaggedRow {
+                floor: 0,
+                row: 1,
+                expected: 0,
+                found: 2
+            }
+        );
+        assert_eq!(
+            Layout::parse(&[rows(&[".."]), rows(&["", ""])], &[]).unwrap_err(),
+            GridError::EmptyFloor { floor: 1 }
+        );
+        assert_eq!(
+            Layout::parse(&[rows(&[".."]), vec![]], &[]).unwrap_err(),
+            GridError::EmptyFloor { floor: 1 }
         );
         assert_eq!(
             Layout::parse(&[rows(&[".."]), rows(&[".?"])], &[]).unwrap_err(),

@@ -125,15 +125,22 @@ impl CountBound {
 
 /// Whether theorem 1 decides the position `(Δ(s_t), Δ(s_{t+1}))` at counts accurate to
 /// `ε`: `Some(true)` when its sampled ratio must exceed `ρ`, `Some(false)` when it must
-/// not, `None` inside the margin `2ε(1 + ρ)` where the bound says nothing.
+/// not, `None` inside the margin `2ε(1 + ρ)` where the bound says nothing, and `None` for
+/// inputs the theorem does not speak of (a negative or non-finite `ε`, `ρ` not a finite
+/// number above 1, a slope that is not finite).
 ///
 /// ```
 /// use hirl_subgoals::theorem_1;
 /// assert_eq!(theorem_1(20.0, 0.5, 3.0, 1.0), Some(true)); // 20 > 3·1 + 2·1·4
 /// assert_eq!(theorem_1(10.0, 0.5, 3.0, 1.0), None);
 /// assert_eq!(theorem_1(1.0, 4.0, 3.0, 0.5), Some(false)); // 1 < 3·4 − 2·0.5·4
+/// assert_eq!(theorem_1(20.0, 0.5, 3.0, -1.0), None); // no such ε
 /// ```
 pub fn theorem_1(delta_t: f64, delta_next: f64, rho: f64, epsilon: f64) -> Option<bool> {
+    let meaningful = epsilon >= 0.0 && epsilon.is_finite() && rho > 1.0 && rho.is_finite();
+    if !meaningful || !delta_t.is_finite() || !delta_next.is_finite() {
+        return None;
+    }
     let d = delta_next.max(1.0);
     let margin = 2.0 * epsilon * (1.0 + rho);
     if delta_t > rho * d + margin {

@@ -14,7 +14,9 @@
 //!   the old block and to the other pieces implies stability with respect to the
 //!   remaining one, because the weights add. Every state is then in a processed splitter
 //!   at most `log₂ n + 1` times, so the work is O(m log n) for m transitions (plus the
-//!   sorting of the weights of blocks that actually split). A final check compares the
+//!   sorting of the weights of blocks that actually split, and the sorting of the states
+//!   of every splitter of 64 or more states into state order, O(n log² n) in all, which
+//!   saves more cache misses on large models than it costs). A final check compares the
 //!   weights of every block of two or more states directly; should rounding have defeated
 //!   the subtraction argument anywhere, the plain rule below finishes the job, so the
 //!   result is stable by construction.
@@ -133,7 +135,8 @@ pub struct Refinement {
 ///
 /// # Complexity
 /// δ = 0: O(m log n + k n log n) for m entries of `F` over k choices, plus the sorting of
-/// the weights of the blocks that split. δ > 0: O(m) per round of splitters, and every
+/// the weights of the blocks that split and O(n log² n) for putting the states of large
+/// splitters in state order (see the module docs). δ > 0: O(m) per round of splitters, and every
 /// split puts its pieces back in the queue.
 ///
 /// # Example

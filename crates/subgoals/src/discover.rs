@@ -75,7 +75,9 @@ pub struct Subgoals {
     /// Exhaustive: terms of equation 5 summed; Monte Carlo: moves of the longest path.
     pub steps: usize,
     /// Exhaustive: whether the sum stopped because its next term vanished (rather than
-    /// at `n = |S|`); Monte Carlo: whether every path ended before the horizon.
+    /// at `n = |S|`); Monte Carlo: whether every path is shorter than the horizon of `H`
+    /// moves (a path of exactly `H` moves counts as cut off even if it ended there: a
+    /// path does not say why it stopped).
     pub stationary: bool,
     /// The threshold used.
     pub rho: f64,

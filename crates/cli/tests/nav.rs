@@ -192,3 +192,51 @@ fn bad_inputs_give_one_line_errors_and_no_output_file() {
     check_error(&["nav", "plan", "--model", m], &["--from"]);
     check_error(&["nav"], &[]);
 }
+
+/// `--out` through a symbolic link writes the file it points to and keeps the link; a path
+/// that is not a regular file is refused before any learning.
+#[cfg(unix)]
+#[test]
+fn out_follows_a_link_and_refuses_what_is_not_a_file() {
+    let dir = scratch_sub("links");
+    let real = dir.join("real.ron");
+    std::fs::write(&real, "old").unwrap();
+    let link = dir.join("link.ron");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let scene = fixtures().join("scenes/lab.ron");
+    let recordings = recordings();
+    let learn = |out: &Path| {
+        vec![
+            "nav".to_owned(),
+            "learn".to_owned(),
+            "--recordings".to_owned(),
+            path_str(&recordings).to_owned(),
+            "--scene".to_owned(),
+            path_str(&scene).to_owned(),
+            "--out".to_owned(),
+            path_str(out).to_owned(),
+            "--max-iterations".to_owned(),
+            "2".to_owned(),
+        ]
+    };
+    let (code, _, stderr) = hirl(&as_str(&learn(&link)));
+    assert_eq!(code, 0, "{stderr}");
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(std::fs::read_to_string(&real).unwrap().contains("version"));
+    // a folder, and a FIFO made by mkfifo where the system has it
+    let folder = scratch_sub("links/folder.ron");
+    check_error(&as_str(&learn(&folder)), &["folder.ron", "not a regular file"]);
+    assert!(folder.is_dir());
+    let fifo = dir.join("pipe");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .is_ok_and(|s| s.success());
+    if made {
+        check_error(&as_str(&learn(&fifo)), &["pipe", "not a regular file"]);
+        assert!(!std::fs::metadata(&fifo).unwrap().is_file());
+    }
+    let dangling = dir.join("dangling.ron");
+    std::os::unix::fs::symlink(dir.join("nowhere.ron"), &dangling).unwrap();
+    check_error(&as_str(&learn(&dangling)), &["dangling.ron", "does not exist"]);
+}

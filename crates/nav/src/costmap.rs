@@ -69,7 +69,9 @@ impl CostMap {
     /// # Errors
     /// [`NavError::InvalidParameter`] for an empty grid or a cell size that is not positive
     /// and finite; [`NavError::Length`]; [`NavError::BadCost`] for a free cell whose cost is
-    /// negative, NaN or infinite (obstacle cells may hold anything).
+    /// negative, NaN or infinite (obstacle cells may hold anything);
+    /// [`NavError::CostsTooLarge`] when `√2` times the sum of the free cells' costs, a bound
+    /// on the cost of every path without a repeated cell, is not finite.
     pub fn new(nx: usize, ny: usize, cell_size: f64, cost: Vec<f64>, blocked: Vec<bool>) -> Result<Self> {
         let n = check_shape(nx, ny, cell_size)?;
         for (what, len) in [("cost map", cost.len()), ("obstacle mask", blocked.len())] {
@@ -86,6 +88,10 @@ impl CostMap {
                 cell: Cell::new((i % nx) as u16, (i / nx) as u16),
                 value: cost[i],
             });
+        }
+        let total: f64 = (0..n).filter(|&i| !blocked[i]).map(|i| cost[i]).sum();
+        if !(total * std::f64::consts::SQRT_2).is_finite() {
+            return Err(NavError::CostsTooLarge { total });
         }
         Ok(Self {
             nx,
@@ -374,6 +380,12 @@ mod tests {
             )
             .is_ok()
         );
+        // every cost finite, but a path through two of them would cost infinity
+        assert!(matches!(
+            CostMap::new(2, 1, 1.0, vec![1e308, 1e308], vec![false, false]).unwrap_err(),
+            NavError::CostsTooLarge { total } if total == f64::INFINITY
+        ));
+        assert!(CostMap::new(2, 1, 1.0, vec![1e307, 1e307], vec![false, false]).is_ok());
         assert!(CostMap::uniform(0, 2, 1.0, vec![]).is_err());
         assert!(CostMap::uniform(2, 2, 0.0, vec![false; 4]).is_err());
     }

@@ -46,6 +46,14 @@ pub enum NavError {
         /// Its cost.
         value: f64,
     },
+    /// Costs so large that the cost of a path could overflow to infinity.
+    #[error(
+        "the costs of the free cells sum to {total} (times √2 for a diagonal move): the cost of a path could overflow; scale the costs or weights down"
+    )]
+    CostsTooLarge {
+        /// The sum of the free cells' costs.
+        total: f64,
+    },
     /// A learned weight below zero (the reward would be positive somewhere).
     #[error("weight {feature} ({name}) is {value}: weights must be finite and >= 0 so that every cost is >= 0")]
     BadWeight {

@@ -134,6 +134,7 @@ fn learn(args: &LearnArgs) -> Result<()> {
         ..LearnParams::default()
     };
     params.check().context("learning parameters")?;
+    let target = output_target(&args.out)?;
     let scene_text = read_text(&args.scene)?;
     let scene = Scene::from_ron(&scene_text).with_context(|| args.scene.display().to_string())?;
     let files = recording_files(&args.recordings)?;
@@ -154,7 +155,7 @@ fn learn(args: &LearnArgs) -> Result<()> {
     let mdp = NavMdp::new(&terrain, FeatureSet::Scene)?;
     let learned = learn_paths(&mdp, &cond, &params)?;
     let model = NavModel::from_learned(&scene_text, &learned, files.len(), params.horizon)?;
-    write_atomic(&args.out, model.to_ron()?.as_bytes())?;
+    write_atomic(&target, model.to_ron()?.as_bytes())?;
     print_json(&json!({
         "recordings": files.len(),
         "paths": learned.paths,
@@ -166,6 +167,30 @@ fn learn(args: &LearnArgs) -> Result<()> {
             .map(|(n, w)| json!({"feature": n, "weight": w})).collect::<Vec<_>>(),
         "out": args.out.display().to_string(),
     }))
+}
+
+/// The file `--out` names: a symbolic link is followed to the file it points to (which
+/// is then replaced, the link kept), and an existing path that is not a regular file (a
+/// folder, a device, a FIFO, a socket) is refused, since the rename that writes the model
+/// would replace it.
+fn output_target(path: &Path) -> Result<PathBuf> {
+    let Ok(meta) = std::fs::symlink_metadata(path) else {
+        return Ok(path.to_path_buf());
+    };
+    let target = if meta.file_type().is_symlink() {
+        std::fs::canonicalize(path)
+            .with_context(|| format!("{}: a symbolic link to a file that does not exist", path.display()))?
+    } else {
+        path.to_path_buf()
+    };
+    let meta = std::fs::metadata(&target).with_context(|| format!("{}: cannot read", target.display()))?;
+    if !meta.is_file() {
+        bail!(
+            "{}: not a regular file (a folder, device, FIFO or socket); give the path of a file to write",
+            path.display()
+        );
+    }
+    Ok(target)
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so

@@ -260,6 +260,14 @@ pub enum MaxEntError {
         /// The value.
         value: f64,
     },
+    /// The gradient is not finite at some weights.
+    #[error("gradient entry {feature} is {value} at these weights (features too large?)")]
+    NonFiniteGradient {
+        /// The feature.
+        feature: usize,
+        /// The value.
+        value: f64,
+    },
     /// A problem document could not be parsed.
     #[error("line {line}, column {column}: {message}")]
     Parse {

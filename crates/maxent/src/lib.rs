@@ -31,7 +31,8 @@
 //! - a soft maximum (`log Σ exp`), never a hard one, and no `exp` of an unshifted value: the
 //!   log-space kernel subtracts the maximum, the fast kernel carries `exp(V)` scaled by a
 //!   power of two per step, or in an extended-exponent form, and can neither overflow nor
-//!   underflow (values of one problem span thousands of nats);
+//!   underflow (values of one problem span thousands of nats; where rewards times steps
+//!   could exceed [`FAST_SPAN_LIMIT`] = 10⁸ nats, the log-space kernel is used instead);
 //! - terminal states (absorbing, value 0, no reward) and `done` transitions (the episode
 //!   ends; its mass leaves the visitation);
 //! - demonstrations of unequal length handled exactly, by absorbing padding (Snoswell et
@@ -123,5 +124,5 @@ pub use features::{FeatureKind, Features, Reward};
 pub use optim::{ExponentiatedGradient, Fit, FitStep, GradientAscent, Lbfgs, Optimizer, Stopping};
 pub use params::{FinalState, Kernel, Lengths, MaxEntParams};
 pub use policy::SoftPolicy;
-pub use problem::{Distributions, Evaluation, MaxEntProblem};
+pub use problem::{Distributions, Evaluation, FAST_SPAN_LIMIT, MaxEntProblem};
 pub use spec::{TableProblem, parse_table_problem};

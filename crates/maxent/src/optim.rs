@@ -105,7 +105,7 @@ fn evaluate_finite<M: Mdp + ?Sized>(problem: &MaxEntProblem<'_, M>, theta: &[f64
     }
     match problem.evaluate(theta) {
         Ok(e) => Ok(Some(e)),
-        Err(MaxEntError::NonFiniteObjective { .. }) => Ok(None),
+        Err(MaxEntError::NonFiniteObjective { .. } | MaxEntError::NonFiniteGradient { .. }) => Ok(None),
         Err(e) => Err(e),
     }
 }
@@ -254,12 +254,12 @@ const MAX_EXPONENT: f64 = 50.0;
 /// Norm of the gradient projected onto `θ ≥ 0`.
 fn projected_norm(theta: &[f64], gradient: &[f64]) -> f64 {
     let scale = theta.iter().copied().fold(0.0, f64::max).max(1.0);
-    theta
+    let projected: Vec<f64> = theta
         .iter()
         .zip(gradient)
-        .map(|(&t, &g)| if t <= 1e-10 * scale && g < 0.0 { 0.0 } else { g * g })
-        .sum::<f64>()
-        .sqrt()
+        .map(|(&t, &g)| if t <= 1e-10 * scale && g < 0.0 { 0.0 } else { g })
+        .collect();
+    crate::problem::norm(&projected)
 }
 
 impl ExponentiatedGradient {

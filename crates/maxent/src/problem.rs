@@ -16,6 +16,25 @@ use hirl_mdp::{ActionId, Mdp, StateId};
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock};
 
+/// The Euclidean norm; where the plain sum of squares overflows (entries of 1e160) or
+/// underflows, it is taken again scaled by the largest entry.
+pub(crate) fn norm(x: &[f64]) -> f64 {
+    let plain = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if plain.is_finite() && (plain > 1e-150 || x.iter().all(|&v| v == 0.0)) {
+        return plain;
+    }
+    let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return scale;
+    }
+    scale * x.iter().map(|v| (v / scale) * (v / scale)).sum::<f64>().sqrt()
+}
+
+/// The largest span of values, in nats, that the fast kernels are used for: their binary
+/// exponents are machine integers, exact far beyond this, and a problem whose rewards times
+/// steps could exceed it is computed in log space instead.
+pub const FAST_SPAN_LIMIT: f64 = 1e8;
+
 /// The rewards `rows = Φθ` per action slot of `d`, for the log-space kernel.
 pub(crate) fn log_rewards(d: &Dynamics, kind: FeatureKind, rows: &[f64], final_state: FinalState) -> LogRewards {
     let slot = (0..d.n_states)
@@ -602,11 +621,23 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         self.features
     }
 
-    /// The rewards of `theta` laid out for the kernel.
-    fn prepare(&self, theta: &[f64]) -> Result<Prepared> {
+    /// The rewards of `theta` laid out for the kernel, for passes of up to `steps` steps.
+    ///
+    /// The fast kernels keep binary exponents in machine integers; where the values could
+    /// reach [`FAST_SPAN_LIMIT`] nats (the largest reward magnitude times `steps + 1`), the
+    /// log-space kernel is used instead, whatever kernel was asked for.
+    fn prepare(&self, theta: &[f64], steps: usize) -> Result<Prepared> {
         self.features.check_weights(theta)?;
         let rows = self.features.dot_rows(theta);
         let d = &self.dynamics;
+        let largest = rows
+            .iter()
+            .filter(|r| r.is_finite())
+            .fold(0.0f64, |m, r| m.max(r.abs()));
+        let graph = self
+            .graph
+            .as_ref()
+            .filter(|_| largest * (steps as f64 + 1.0) <= FAST_SPAN_LIMIT);
         let sa = self.features.kind() == FeatureKind::StateAction;
         let slot_reward = |s: usize, k: usize| {
             if sa {
@@ -615,7 +646,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 rows[s]
             }
         };
-        Ok(match &self.graph {
+        Ok(match graph {
             Some(g) => {
                 let mut best = vec![0.0; g.n_nodes];
                 for s in 0..d.n_states {
@@ -809,7 +840,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     /// and the states of a pass too above 4 096 states; the result does not depend on the
     /// number of threads.
     pub fn evaluate(&self, theta: &[f64]) -> Result<Evaluation> {
-        let prep = self.prepare(theta)?;
+        let prep = self.prepare(theta, self.params.horizon)?;
         let results: Vec<GroupResult> = if self.groups.len() > 1 && rayon::current_num_threads() > 1 {
             self.groups.par_iter().map(|g| self.run_group(&prep, g)).collect()
         } else {
@@ -850,7 +881,10 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             return Err(MaxEntError::NonFiniteObjective { value: log_likelihood });
         }
         let gradient: Vec<f64> = empirical.iter().zip(&expected).map(|(a, b)| a - b).collect();
-        let grad_norm = gradient.iter().map(|g| g * g).sum::<f64>().sqrt();
+        if let Some((feature, &value)) = gradient.iter().enumerate().find(|(_, g)| !g.is_finite()) {
+            return Err(MaxEntError::NonFiniteGradient { feature, value });
+        }
+        let grad_norm = norm(&gradient);
         Ok(Evaluation {
             log_likelihood,
             gradient,
@@ -947,7 +981,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             }
             crate::error::check_non_negative("start weight", w)?;
         }
-        let prep = self.prepare(theta)?;
+        let prep = self.prepare(theta, self.params.horizon)?;
         let back = self.backward(&prep, goal, horizon, None);
         let start = Start {
             horizon,
@@ -987,7 +1021,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             demo,
             n_demos: self.demos.len(),
         })?;
-        let prep = self.prepare(theta)?;
+        let prep = self.prepare(theta, self.params.horizon)?;
         let goal = self.groups[info.group].goal;
         let back = self.backward(&prep, goal, info.horizon, None);
         let start = Start {
@@ -1015,8 +1049,16 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     /// `values[k][s]`.
     ///
     /// # Errors
-    /// Weights as in [`MaxEntProblem::evaluate`]; a goal out of range.
+    /// Weights as in [`MaxEntProblem::evaluate`]; a goal out of range; a `k_max` that does
+    /// not fit in 32 bits, as for the horizon.
     pub fn values(&self, theta: &[f64], goal: Option<StateId>, k_max: usize) -> Result<Vec<Vec<f64>>> {
+        if k_max > u32::MAX as usize {
+            return Err(MaxEntError::InvalidParameter {
+                name: "k_max",
+                value: k_max as f64,
+                expected: "must fit in 32 bits",
+            });
+        }
         let n = self.dynamics.n_states;
         if let Some(g) = goal.filter(|g| g.index() >= n) {
             return Err(MaxEntError::GoalOutOfRange {
@@ -1025,7 +1067,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 n_states: n,
             });
         }
-        let prep = self.prepare(theta)?;
+        let prep = self.prepare(theta, k_max)?;
         let back = self.backward(&prep, goal.map(StateId::index), k_max, None);
         Ok((0..=k_max)
             .map(|k| (0..n).map(|s| back.value(k, s)).collect())

@@ -769,3 +769,61 @@ fn the_plain_path_handles_irregular_degrees() {
     let extended = assert_kernels_agree(&model, &features, &demos, &params, &random_theta(2, 34), "hub");
     assert!(!extended);
 }
+
+#[test]
+fn weights_too_large_for_the_fast_kernels_are_computed_in_log_space() {
+    // the corridor 0 – 1 – 2 (2 absorbing), -1 per step off the goal
+    let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
+    let mdp = hirl_mdp::DeterministicMdp::new(2, next, vec![0.0; 6], vec![false; 3]).unwrap();
+    let phi = Features::state(3, 1, vec![-1.0, -1.0, 0.0]).unwrap();
+    let demo = Demonstration::new(vec![StateId(0), StateId(1), StateId(2)]).unwrap();
+    let demos = std::slice::from_ref(&demo);
+    let run = |kernel: Kernel, w: f64| {
+        MaxEntProblem::new(&mdp, &phi, demos, &MaxEntParams::new(4).kernel(kernel))
+            .unwrap()
+            .evaluate(&[w])
+            .unwrap()
+    };
+    // values of 1e9 and more nats: the integer exponents of the fast kernels would overflow
+    for w in [1e9, 1e12] {
+        let log = run(Kernel::LogSpace, w);
+        assert!(log.log_likelihood.is_finite());
+        for kernel in [Kernel::Auto, Kernel::Extended] {
+            let e = run(kernel, w);
+            assert_eq!(
+                e.log_likelihood.to_bits(),
+                log.log_likelihood.to_bits(),
+                "{kernel:?} w {w}"
+            );
+            assert_eq!(e.gradient, log.gradient, "{kernel:?} w {w}");
+        }
+        // the demonstration is the only shortest walk: E[f] = -2
+        assert!(
+            (log.expected_features[0] + 2.0).abs() < 1e-6,
+            "{:?}",
+            log.expected_features
+        );
+    }
+    let problem = MaxEntProblem::new(&mdp, &phi, demos, &MaxEntParams::new(4)).unwrap();
+    assert_eq!(
+        problem.values(&[0.5], None, usize::MAX).unwrap_err().to_string(),
+        format!(
+            "parameter k_max = {} is invalid: must fit in 32 bits",
+            usize::MAX as f64
+        )
+    );
+    assert_eq!(problem.values(&[0.5], None, 3).unwrap().len(), 4);
+}
+
+#[test]
+fn the_gradient_norm_of_huge_features_is_finite() {
+    let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
+    let mdp = hirl_mdp::DeterministicMdp::new(2, next, vec![0.0; 6], vec![false; 3]).unwrap();
+    let phi = Features::state(3, 1, vec![-1e160, -1e160, 0.0]).unwrap();
+    let demo = Demonstration::new(vec![StateId(0), StateId(1), StateId(2)]).unwrap();
+    let problem = MaxEntProblem::new(&mdp, &phi, std::slice::from_ref(&demo), &MaxEntParams::new(4)).unwrap();
+    let e = problem.evaluate(&[0.0]).unwrap();
+    // squaring the gradient's one entry would overflow; its norm is its size
+    assert!(e.gradient[0].abs() > 1e159 && e.gradient[0].is_finite());
+    assert_eq!(e.grad_norm, e.gradient[0].abs());
+}

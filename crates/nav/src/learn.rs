@@ -160,7 +160,8 @@ impl NavMdp {
     ///
     /// # Errors
     /// [`NavError::Unreachable`] if two consecutive cells are not 8-neighbours;
-    /// [`NavError::NoPaths`] for a path of fewer than two cells.
+    /// [`NavError::NoPaths`] for a path of fewer than two cells;
+    /// [`NavError::CellOffGrid`] for a cell off the grid.
     pub fn demonstration(&self, cells: &[Cell]) -> Result<Demonstration> {
         if cells.len() < 2 {
             return Err(NavError::NoPaths {
@@ -168,6 +169,15 @@ impl NavMdp {
             });
         }
         let w = self.grid.width();
+        let h = self.grid.height();
+        if let Some(c) = cells.iter().find(|c| usize::from(c.ix) >= w || usize::from(c.iy) >= h) {
+            return Err(NavError::CellOffGrid {
+                ix: i64::from(c.ix),
+                iy: i64::from(c.iy),
+                nx: w,
+                ny: h,
+            });
+        }
         let id = |c: Cell| StateId::new(usize::from(c.iy) * w + usize::from(c.ix));
         let mut actions = Vec::with_capacity(cells.len() - 1);
         for p in cells.windows(2) {

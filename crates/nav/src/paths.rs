@@ -143,9 +143,18 @@ pub fn way_point_cell(scene: &Scene, map: &CostMap, zone: Zone) -> Result<Cell> 
 /// on paths that end there lets all paths to one zone share one goal.
 ///
 /// # Errors
-/// [`crate::NavError::Blocked`] or [`crate::NavError::Unreachable`] when `goal` is not a free
-/// cell reachable from the path.
+/// [`crate::NavError::NoPaths`] for a path without cells; [`crate::NavError::CellOffGrid`]
+/// for a cell of the path off the map; [`crate::NavError::Blocked`] or
+/// [`crate::NavError::Unreachable`] when `goal` is not a free cell reachable from the path.
 pub fn toward(uniform: &CostMap, cells: &[Cell], goal: Cell) -> Result<Vec<Cell>> {
+    if cells.is_empty() {
+        return Err(crate::NavError::NoPaths {
+            what: "a path without cells cannot be conditioned on a way point".to_owned(),
+        });
+    }
+    for &c in cells {
+        uniform.id(c)?;
+    }
     let g = uniform.center(goal);
     let d = |c: Cell| uniform.center(c).distance(g);
     let mut k = 0;
@@ -193,6 +202,16 @@ mod tests {
         let to = toward(&u, &r, wp).unwrap();
         assert_eq!(*to.last().unwrap(), wp);
         assert!(to.windows(2).all(|w| w[0].is_adjacent8(w[1]) && w[0] != w[1]));
+        // a path without cells, or with a cell off the map, is an error, not a panic
+        assert_eq!(
+            toward(&u, &[], wp).unwrap_err().to_string(),
+            "no walking paths: a path without cells cannot be conditioned on a way point"
+        );
+        let off = Cell::new(u.nx() as u16 + 5, 0);
+        assert_eq!(
+            toward(&u, &[left, off], wp).unwrap_err().to_string(),
+            format!("cell ({}, 0) is off the {}×{} grid", u.nx() + 5, u.nx(), u.ny())
+        );
         let line = straight_line(&u, left, right);
         assert_eq!(line.len(), 41);
         assert!(

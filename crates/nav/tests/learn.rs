@@ -117,3 +117,27 @@ proptest! {
         prop_assert!(back.cost_map().costs().iter().zip(back.cost_map().blocked()).all(|(&c, &b)| b || c > 0.0));
     }
 }
+
+#[test]
+fn paths_off_the_grid_or_without_cells_are_errors() {
+    let scene = Scene::from_ron(&coarse_lab()).unwrap();
+    let terrain = Terrain::new(&scene);
+    let (nx, ny) = (terrain.grid().nx(), terrain.grid().ny());
+    let mdp = NavMdp::new(&terrain, FeatureSet::Scene).unwrap();
+    // (nx + 5, 0) would be read as cell (5, 1) of the next row
+    let off = [
+        hirl_scene::Cell::new(nx as u16 + 5, 0),
+        hirl_scene::Cell::new(nx as u16 + 6, 0),
+    ];
+    assert_eq!(
+        mdp.demonstration(&off).unwrap_err().to_string(),
+        format!("cell ({}, 0) is off the {nx}×{ny} grid", nx + 5)
+    );
+    let uniform = terrain.uniform_cost_map().unwrap();
+    let empty = NavPath {
+        from: hirl_scene::Zone::Table,
+        to: hirl_scene::Zone::BigShelf,
+        cells: vec![],
+    };
+    assert!(conditioned(&scene, &uniform, &[empty]).is_err());
+}

@@ -213,6 +213,18 @@ pub enum SceneError {
         /// Fields in the row.
         found: usize,
     },
+    /// A data row longer than the header.
+    #[error("line {line}, frame {frame}: {found} fields where the header has {expected}")]
+    ExtraFields {
+        /// One-based line.
+        line: usize,
+        /// Frame index.
+        frame: usize,
+        /// Columns in the header.
+        expected: usize,
+        /// Fields in the row.
+        found: usize,
+    },
     /// Fewer frames than the header announces.
     #[error("truncated: the header announces {declared} frames, the file holds {found}")]
     MissingFrames {

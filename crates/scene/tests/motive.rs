@@ -1,10 +1,11 @@
 //! Reading Motive CSV exports: the layouts of Motive 2 and 3, units, skeleton bones, gaps,
 //! spikes, and every bad recording the issue names, on a small synthetic take (a person
-//! carrying the blue cup from the big shelf to the table) written here frame by frame.
+//! carrying the blue cup from the big shelf to the table) written here frame by frame, and
+//! on `fixtures/recordings/task1_short.csv` with one row or header value changed.
 
 use hirl_scene::{
-    BranchAction, EventKind, ExtractParams, Location, MacroAction, Object, Point3, ReadParams, Recording, Scene,
-    SceneError, Sequences, UpAxis, Warning, Zone, extract,
+    BranchAction, EventKind, ExtractParams, Location, MacroAction, Object, Point3, RawRecording, ReadParams, Recording,
+    Scene, SceneError, Sequences, UpAxis, Warning, Zone, extract,
 };
 
 const RATE: f64 = 120.0;
@@ -449,3 +450,35 @@ fn bad_recordings_are_clear_errors() {
         &["body bowl: no valid sample"],
     );
 }
+
+/// The lines of `fixtures/recordings/task1_short.csv` (268 frames, frame `f` on line `f + 8`).
+fn fixture_lines() -> Vec<String> {
+    let path = format!(
+        "{}/../../fixtures/recordings/task1_short.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    text.lines().map(str::to_owned).collect()
+}
+
+fn parse_lines(lines: &[String]) -> Result<RawRecording, SceneError> {
+    RawRecording::parse((lines.join("\n") + "\n").as_bytes())
+}
+
+#[test]
+fn a_frame_row_longer_than_the_header_is_an_error() {
+    let mut lines = fixture_lines();
+    assert!(lines[107].starts_with("100,"));
+    let mut cells: Vec<&str> = lines[107].split(',').collect();
+    assert_eq!(cells.len(), 90);
+    cells.insert(45, "0.5");
+    lines[107] = cells.join(",");
+    let e = parse_lines(&lines).unwrap_err().to_string();
+    assert_eq!(e, "line 108, frame 100: 91 fields where the header has 90");
+    // empty cells past the header are not data either
+    let mut lines = fixture_lines();
+    lines[107].push(',');
+    let e = parse_lines(&lines).unwrap_err().to_string();
+    assert_eq!(e, "line 108, frame 100: 91 fields where the header has 90");
+}
+

@@ -12,9 +12,9 @@
 //! 6. `,,` then `Rotation`, `Position`, `Mean Marker Error` or `Marker Quality` per column;
 //! 7. `Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,...`;
 //!
-//! then one row per frame, with empty cells where a marker or body was lost. Positions of
-//! rigid bodies and bones are read; rotations, errors and marker columns are checked for
-//! shape only.
+//! then one row per frame with as many cells as the `Frame,...` row, empty where a marker or
+//! body was lost. Positions of rigid bodies and bones are read; rotations, errors and marker
+//! columns are checked for shape only.
 
 use super::{BodyKind, RawRecording, RawTrack, SourceFormat, Warning};
 use crate::error::SceneError;
@@ -43,6 +43,7 @@ struct Column {
 /// [`SceneError::Header`] or [`SceneError::MissingKey`] for a malformed header,
 /// [`SceneError::DuplicateBody`] for a body whose columns appear twice,
 /// [`SceneError::Truncated`] / [`SceneError::MissingFrames`] for a cut file,
+/// [`SceneError::ExtraFields`] for a frame row longer than the `Frame,...` row,
 /// [`SceneError::BadNumber`], [`SceneError::NonFinite`] and [`SceneError::TimeBackwards`]
 /// naming line, frame and body.
 pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
@@ -312,6 +313,14 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         }
         if r.len() < width {
             return Err(SceneError::Truncated {
+                line,
+                frame,
+                expected: width,
+                found: r.len(),
+            });
+        }
+        if r.len() > width {
+            return Err(SceneError::ExtraFields {
                 line,
                 frame,
                 expected: width,

@@ -482,3 +482,24 @@ fn a_frame_row_longer_than_the_header_is_an_error() {
     assert_eq!(e, "line 108, frame 100: 91 fields where the header has 90");
 }
 
+#[test]
+fn an_unreadable_frame_count_in_the_header_is_an_error() {
+    // cut to 143 of the 268 frames: the count must not be dropped silently
+    let lines: Vec<String> = fixture_lines()[..7 + 143].to_vec();
+    let e = parse_lines(&lines).unwrap_err().to_string();
+    assert_eq!(e, "truncated: the header announces 268 frames, the file holds 143");
+    for value in ["268x", "-5", "", "2.68e2"] {
+        let mut cut = lines.clone();
+        cut[0] = cut[0].replacen(
+            "Total Exported Frames,268,",
+            &format!("Total Exported Frames,{value},"),
+            1,
+        );
+        let e = parse_lines(&cut).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("line 1: \"Total Exported Frames\" is {value:?}, not a whole number of frames")
+        );
+    }
+}
+

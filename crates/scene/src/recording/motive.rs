@@ -116,7 +116,14 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         },
     };
     let rotation = get(KEY_ROTATION).unwrap_or("Quaternion").to_owned();
-    let declared: Option<usize> = get(KEY_TOTAL).and_then(|t| t.parse().ok());
+    let declared: Option<usize> = get(KEY_TOTAL)
+        .map(|t| {
+            t.parse().map_err(|_| SceneError::Header {
+                line,
+                reason: format!("{KEY_TOTAL:?} is {t:?}, not a whole number of frames"),
+            })
+        })
+        .transpose()?;
     let take = get(KEY_TAKE).map(str::to_owned);
 
     // 2.–7. the description rows, up to the `Frame,...` row

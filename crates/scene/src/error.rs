@@ -234,12 +234,14 @@ pub enum SceneError {
         found: usize,
     },
     /// A NaN or infinite value.
-    #[error("line {line}, frame {frame}, body {body}: value {text:?} is not finite")]
+    #[error("line {line}, frame {frame}, column {column} ({body}): value {text:?} is not finite")]
     NonFinite {
         /// One-based line (0 for binary files).
         line: usize,
         /// Frame index.
         frame: usize,
+        /// One-based column.
+        column: usize,
         /// The body.
         body: String,
         /// The cell.

@@ -348,7 +348,10 @@ fn bad_recordings_are_clear_errors() {
     cells[2 + 8 * 3 + 5] = "NaN".into(); // cup_green, position Y
     let row = cells.join(",");
     nan[data(50)] = &row;
-    check(&(nan.join("\n") + "\n"), &["frame 50, body cup_green", "not finite"]);
+    check(
+        &(nan.join("\n") + "\n"),
+        &["frame 50, column 32 (cup_green)", "not finite"],
+    );
     let mut back = lines.clone();
     let row = back[data(90)].replacen("0.750000", "0.500000", 1);
     back[data(90)] = &row;
@@ -503,3 +506,23 @@ fn an_unreadable_frame_count_in_the_header_is_an_error() {
     }
 }
 
+#[test]
+fn a_value_that_is_not_finite_names_its_column() {
+    // a position, a rotation and a rotation of the next body
+    for (column, body, text) in [
+        (7, "cup_blue", "NaN"),
+        (3, "cup_blue", "inf"),
+        (11, "cup_pink", "-Infinity"),
+    ] {
+        let mut lines = fixture_lines();
+        assert!(lines[20].starts_with("13,"));
+        let mut cells: Vec<&str> = lines[20].split(',').collect();
+        cells[column - 1] = text;
+        lines[20] = cells.join(",");
+        let e = parse_lines(&lines).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("line 21, frame 13, column {column} ({body}): value {text:?} is not finite")
+        );
+    }
+}

@@ -44,8 +44,8 @@ struct Column {
 /// [`SceneError::DuplicateBody`] for a body whose columns appear twice,
 /// [`SceneError::Truncated`] / [`SceneError::MissingFrames`] for a cut file,
 /// [`SceneError::ExtraFields`] for a frame row longer than the `Frame,...` row,
-/// [`SceneError::BadNumber`], [`SceneError::NonFinite`] and [`SceneError::TimeBackwards`]
-/// naming line, frame and body.
+/// [`SceneError::BadNumber`] and [`SceneError::NonFinite`] naming line, frame, column and
+/// body, [`SceneError::TimeBackwards`] naming line and frame.
 pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -344,6 +344,7 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
                 Ok(_) => Err(SceneError::NonFinite {
                     line,
                     frame,
+                    column: j + 1,
                     body: body.to_owned(),
                     text: t.to_owned(),
                 }),

@@ -139,3 +139,47 @@ fn c3d_key_byte_and_processor_are_checked() {
     bytes[p] = 99;
     assert!(parse_c3d(&bytes).unwrap_err().to_string().contains("processor type 99"));
 }
+
+/// Sets the int16 value of the scalar parameter `name` (the parameter's entry: name length,
+/// group id, name, offset to the next entry, type, no dimensions, value) and returns the
+/// entry's offset.
+fn set_int_parameter(bytes: &mut [u8], name: &[u8], value: i16) -> usize {
+    let at = bytes.windows(name.len()).position(|w| w == name).unwrap();
+    let link = at + name.len();
+    assert_eq!((bytes[link + 2], bytes[link + 3]), (2, 0), "an int16 scalar");
+    bytes[link + 4..link + 6].copy_from_slice(&value.to_le_bytes());
+    at - 2
+}
+
+#[test]
+fn a_data_section_over_the_header_or_the_parameters_is_an_error() {
+    // the parameter section is blocks 2 to 5, the data starts at block 6
+    for data_start in [1, 2, 5] {
+        let mut bytes = fixture("task1_short.c3d");
+        let entry = set_int_parameter(&mut bytes, b"DATA_START", data_start);
+        assert_eq!(
+            parse_c3d(&bytes).unwrap_err().to_string(),
+            format!(
+                "C3D, byte {entry}: data section at block {data_start}, before the end of the parameter section (blocks 2 to 5)"
+            )
+        );
+    }
+    // without the parameter, the header's word at byte 16 gives the data start
+    let mut bytes = fixture("task1_short.c3d");
+    let at = bytes.windows(10).position(|w| w == b"DATA_START").unwrap();
+    bytes[at + 9] = b'X';
+    bytes[16..18].copy_from_slice(&1u16.to_le_bytes());
+    assert_eq!(
+        parse_c3d(&bytes).unwrap_err().to_string(),
+        "C3D, byte 16: data section at block 1, before the end of the parameter section (blocks 2 to 5)"
+    );
+    // ezc3d writes a parameter section of two blocks: the data may start at block 4
+    let mut bytes = fixture("task1_short_ezc3d.c3d");
+    let entry = set_int_parameter(&mut bytes, b"DATA_START", 3);
+    assert_eq!(
+        parse_c3d(&bytes).unwrap_err().to_string(),
+        format!("C3D, byte {entry}: data section at block 3, before the end of the parameter section (blocks 2 to 3)")
+    );
+    set_int_parameter(&mut bytes, b"DATA_START", 4);
+    assert!(parse_c3d(&bytes).is_ok());
+}

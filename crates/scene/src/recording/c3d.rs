@@ -4,13 +4,14 @@
 //!   the key `0x50`; 16-bit words for the number of 3D points, analog values per frame,
 //!   first and last frame, the scale factor (a float, negative for float data), the first
 //!   block of the data, and the frame rate (a float);
-//! - the parameter section: 4 bytes (the 4th the processor type: 84 Intel, 85 DEC, 86
-//!   MIPS), then groups and parameters, each with a signed name length, a signed group id
-//!   (negative for a group), the name, a signed 16-bit offset to the next entry, and for a
-//!   parameter its type (−1 char, 1 byte, 2 int16, 4 float), dimensions and data;
-//! - the data: per frame, per point `X, Y, Z` and a residual word (negative: the point was
-//!   not seen), as int16 times `POINT:SCALE` or as floats; then the frame's analog samples,
-//!   which this reader skips.
+//! - the parameter section: 4 bytes (the 3rd its number of blocks, the 4th the processor
+//!   type: 84 Intel, 85 DEC, 86 MIPS), then groups and parameters, each with a signed name
+//!   length, a signed group id (negative for a group), the name, a signed 16-bit offset to
+//!   the next entry, and for a parameter its type (−1 char, 1 byte, 2 int16, 4 float),
+//!   dimensions and data;
+//! - the data, in the blocks after the parameter section: per frame, per point `X, Y, Z`
+//!   and a residual word (negative: the point was not seen), as int16 times `POINT:SCALE` or
+//!   as floats; then the frame's analog samples, which this reader skips.
 //!
 //! Parameters override the header where both give a value (`POINT:USED`, `POINT:SCALE`,
 //! `POINT:RATE`, `POINT:DATA_START`, `POINT:FRAMES`). Units come from `POINT:UNITS`
@@ -211,7 +212,8 @@ fn parse_parameters(b: &Bytes<'_>, start: usize) -> Result<Vec<Param>, SceneErro
 ///
 /// # Errors
 /// [`SceneError::C3d`] with the byte offset for any structural problem (bad key, unknown
-/// processor, offsets beyond the file, a file shorter than its frames need),
+/// processor, offsets beyond the file, a data section that starts before the end of the
+/// parameter section, a file shorter than its frames need),
 /// [`SceneError::DuplicateBody`] for a label used twice.
 pub fn parse_c3d(data: &[u8]) -> Result<RawRecording, SceneError> {
     if data.len() < 512 {
@@ -251,7 +253,10 @@ pub fn parse_c3d(data: &[u8]) -> Result<RawRecording, SceneError> {
     let n_points = number("POINT", "USED").map_or(header_points, |v| (v as i64 as u16) as usize);
     let scale = number("POINT", "SCALE").unwrap_or(header_scale);
     let rate_hz = number("POINT", "RATE").unwrap_or(header_rate);
-    let data_start = number("POINT", "DATA_START").map_or(header_data_start, |v| (v as i64 as u16) as usize);
+    let (data_start, data_start_at) = match (number("POINT", "DATA_START"), find("POINT", "DATA_START")) {
+        (Some(v), Some(p)) => ((v as i64 as u16) as usize, p.offset),
+        _ => (header_data_start, 16),
+    };
     let n_frames = match find("POINT", "FRAMES") {
         Some(Param {
             value: Value::Ints(v), ..
@@ -268,8 +273,16 @@ pub fn parse_c3d(data: &[u8]) -> Result<RawRecording, SceneError> {
     if !scale.is_finite() || scale == 0.0 {
         return Err(err(12, format!("scale factor {scale} must be finite and non-zero")));
     }
-    if data_start == 0 {
-        return Err(err(16, "data section at block 0"));
+    // the data follows the header (block 1) and the parameter section, whose third byte
+    // gives its number of blocks (a count of 0 is read as 1)
+    let param_last = param_block + usize::from(b.u8(pstart + 2)?).max(1) - 1;
+    if data_start <= param_last {
+        return Err(err(
+            data_start_at,
+            format!(
+                "data section at block {data_start}, before the end of the parameter section (blocks {param_block} to {param_last})"
+            ),
+        ));
     }
 
     // labels

@@ -37,11 +37,16 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// The most cells a grid may have, 2²² (2048 × 2048, 419 times the lab's 100 × 100).
+    /// The 25 feature maps of a scene take about 400 bytes a cell, about 1.7 GB at this
+    /// size.
+    pub const MAX_CELLS: usize = 1 << 22;
+
     /// A grid of `nx × ny` cells of side `cell` metres, its corner at the origin.
     ///
     /// # Errors
-    /// [`SceneError::SceneValue`] if a count is 0 or above 65 535, or the side is not
-    /// positive and finite.
+    /// [`SceneError::SceneValue`] if a count is 0 or above 65 535, there are more than
+    /// [`Grid::MAX_CELLS`] cells, or the side is not positive and finite.
     pub fn new(nx: usize, ny: usize, cell: f64) -> Result<Grid, SceneError> {
         for (field, n) in [("grid columns", nx), ("grid rows", ny)] {
             if n == 0 || n > usize::from(u16::MAX) {
@@ -51,6 +56,13 @@ impl Grid {
                     reason: "must be between 1 and 65535",
                 });
             }
+        }
+        if nx * ny > Self::MAX_CELLS {
+            return Err(SceneError::SceneValue {
+                field: format!("grid cells ({nx} × {ny})"),
+                value: (nx * ny) as f64,
+                reason: "must be at most 4194304 (2^22): use a larger grid.cell_size",
+            });
         }
         if !(cell.is_finite() && cell > 0.0) {
             return Err(SceneError::SceneValue {
@@ -194,6 +206,15 @@ mod tests {
         assert_eq!(g.cell_at(Point::new(-0.01, 1.0)), None);
         assert_eq!(g.cell_at(Point::new(0.05, 0.13)), Some(Cell::new(1, 3)));
         assert_eq!(g.clamped_cell_at(Point::new(5.0, -1.0)), Cell::new(99, 0));
+    }
+
+    #[test]
+    fn the_number_of_cells_is_capped() {
+        assert_eq!(Grid::new(2048, 2048, 0.04).unwrap().n_cells(), Grid::MAX_CELLS);
+        assert_eq!(
+            Grid::new(2049, 2048, 0.04).unwrap_err().to_string(),
+            "scene: grid cells (2049 × 2048) = 4196352: must be at most 4194304 (2^22): use a larger grid.cell_size"
+        );
     }
 
     #[test]

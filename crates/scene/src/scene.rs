@@ -482,12 +482,12 @@ fn finite(field: String, value: f64) -> Result<f64, SceneError> {
 impl TryFrom<SceneSpec> for Scene {
     type Error = SceneError;
 
-    /// Checks a scene file: positive finite sizes; a grid whose cell divides the room;
-    /// furniture inside the walls, exactly one table, small shelf and big shelf, each with
-    /// levels inside its height; each of the ten objects exactly once; unique rigid-body
-    /// names; the three zone circles, separated by more than twice the hysteresis; one way
-    /// point per zone, inside its zone (the away way point outside every circle grown by the
-    /// hysteresis) and outside all furniture.
+    /// Checks a scene file: positive finite sizes; a grid whose cell divides the room into
+    /// at most [`Grid::MAX_CELLS`] cells; furniture inside the walls, exactly one table,
+    /// small shelf and big shelf, each with levels inside its height; each of the ten
+    /// objects exactly once; unique rigid-body names; the three zone circles, separated by
+    /// more than twice the hysteresis; one way point per zone, inside its zone (the away
+    /// way point outside every circle grown by the hysteresis) and outside all furniture.
     fn try_from(spec: SceneSpec) -> Result<Scene, SceneError> {
         let width = finite_positive("room.width".into(), spec.room.width)?;
         let depth = finite_positive("room.depth".into(), spec.room.depth)?;
@@ -891,6 +891,19 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("line")
+        );
+    }
+
+    #[test]
+    fn a_grid_of_too_many_cells_is_an_error() {
+        // 65 000 × 65 000 cells of 1 mm: each side fits a cell index, the whole does not
+        let mut spec = lab_spec();
+        spec.room.width = 65.0;
+        spec.room.depth = 65.0;
+        spec.grid.cell_size = 0.001;
+        assert_eq!(
+            Scene::try_from(spec).unwrap_err().to_string(),
+            "scene: grid cells (65000 × 65000) = 4225000000: must be at most 4194304 (2^22): use a larger grid.cell_size"
         );
     }
 

@@ -1,10 +1,11 @@
 //! Reading Motive CSV exports: the layouts of Motive 2 and 3, units, skeleton bones, gaps,
 //! spikes, and every bad recording the issue names, on a small synthetic take (a person
-//! carrying the blue cup from the big shelf to the table) written here frame by frame.
+//! carrying the blue cup from the big shelf to the table) written here frame by frame, and
+//! on `fixtures/recordings/task1_short.csv` with one row or header value changed.
 
 use hirl_scene::{
-    BranchAction, EventKind, ExtractParams, Location, MacroAction, Object, Point3, ReadParams, Recording, Scene,
-    SceneError, Sequences, UpAxis, Warning, Zone, extract,
+    BranchAction, EventKind, ExtractParams, Location, MacroAction, Object, Point3, RawRecording, ReadParams, Recording,
+    Scene, SceneError, Sequences, UpAxis, Warning, Zone, extract,
 };
 
 const RATE: f64 = 120.0;
@@ -347,7 +348,10 @@ fn bad_recordings_are_clear_errors() {
     cells[2 + 8 * 3 + 5] = "NaN".into(); // cup_green, position Y
     let row = cells.join(",");
     nan[data(50)] = &row;
-    check(&(nan.join("\n") + "\n"), &["frame 50, body cup_green", "not finite"]);
+    check(
+        &(nan.join("\n") + "\n"),
+        &["frame 50, column 32 (cup_green)", "not finite"],
+    );
     let mut back = lines.clone();
     let row = back[data(90)].replacen("0.750000", "0.500000", 1);
     back[data(90)] = &row;
@@ -448,4 +452,77 @@ fn bad_recordings_are_clear_errors() {
         &with(&|t| t.objects[9] = vec![None; FRAMES]),
         &["body bowl: no valid sample"],
     );
+}
+
+/// The lines of `fixtures/recordings/task1_short.csv` (268 frames, frame `f` on line `f + 8`).
+fn fixture_lines() -> Vec<String> {
+    let path = format!(
+        "{}/../../fixtures/recordings/task1_short.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    text.lines().map(str::to_owned).collect()
+}
+
+fn parse_lines(lines: &[String]) -> Result<RawRecording, SceneError> {
+    RawRecording::parse((lines.join("\n") + "\n").as_bytes())
+}
+
+#[test]
+fn a_frame_row_longer_than_the_header_is_an_error() {
+    let mut lines = fixture_lines();
+    assert!(lines[107].starts_with("100,"));
+    let mut cells: Vec<&str> = lines[107].split(',').collect();
+    assert_eq!(cells.len(), 90);
+    cells.insert(45, "0.5");
+    lines[107] = cells.join(",");
+    let e = parse_lines(&lines).unwrap_err().to_string();
+    assert_eq!(e, "line 108, frame 100: 91 fields where the header has 90");
+    // empty cells past the header are not data either
+    let mut lines = fixture_lines();
+    lines[107].push(',');
+    let e = parse_lines(&lines).unwrap_err().to_string();
+    assert_eq!(e, "line 108, frame 100: 91 fields where the header has 90");
+}
+
+#[test]
+fn an_unreadable_frame_count_in_the_header_is_an_error() {
+    // cut to 143 of the 268 frames: the count must not be dropped silently
+    let lines: Vec<String> = fixture_lines()[..7 + 143].to_vec();
+    let e = parse_lines(&lines).unwrap_err().to_string();
+    assert_eq!(e, "truncated: the header announces 268 frames, the file holds 143");
+    for value in ["268x", "-5", "", "2.68e2"] {
+        let mut cut = lines.clone();
+        cut[0] = cut[0].replacen(
+            "Total Exported Frames,268,",
+            &format!("Total Exported Frames,{value},"),
+            1,
+        );
+        let e = parse_lines(&cut).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("line 1: \"Total Exported Frames\" is {value:?}, not a whole number of frames")
+        );
+    }
+}
+
+#[test]
+fn a_value_that_is_not_finite_names_its_column() {
+    // a position, a rotation and a rotation of the next body
+    for (column, body, text) in [
+        (7, "cup_blue", "NaN"),
+        (3, "cup_blue", "inf"),
+        (11, "cup_pink", "-Infinity"),
+    ] {
+        let mut lines = fixture_lines();
+        assert!(lines[20].starts_with("13,"));
+        let mut cells: Vec<&str> = lines[20].split(',').collect();
+        cells[column - 1] = text;
+        lines[20] = cells.join(",");
+        let e = parse_lines(&lines).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("line 21, frame 13, column {column} ({body}): value {text:?} is not finite")
+        );
+    }
 }

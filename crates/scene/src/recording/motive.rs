@@ -12,9 +12,9 @@
 //! 6. `,,` then `Rotation`, `Position`, `Mean Marker Error` or `Marker Quality` per column;
 //! 7. `Frame,Time (Seconds),X,Y,Z,W,X,Y,Z,...`;
 //!
-//! then one row per frame, with empty cells where a marker or body was lost. Positions of
-//! rigid bodies and bones are read; rotations, errors and marker columns are checked for
-//! shape only.
+//! then one row per frame with as many cells as the `Frame,...` row, empty where a marker or
+//! body was lost. Positions of rigid bodies and bones are read; rotations, errors and marker
+//! columns are checked for shape only.
 
 use super::{BodyKind, RawRecording, RawTrack, SourceFormat, Warning};
 use crate::error::SceneError;
@@ -43,8 +43,9 @@ struct Column {
 /// [`SceneError::Header`] or [`SceneError::MissingKey`] for a malformed header,
 /// [`SceneError::DuplicateBody`] for a body whose columns appear twice,
 /// [`SceneError::Truncated`] / [`SceneError::MissingFrames`] for a cut file,
-/// [`SceneError::BadNumber`], [`SceneError::NonFinite`] and [`SceneError::TimeBackwards`]
-/// naming line, frame and body.
+/// [`SceneError::ExtraFields`] for a frame row longer than the `Frame,...` row,
+/// [`SceneError::BadNumber`] and [`SceneError::NonFinite`] naming line, frame, column and
+/// body, [`SceneError::TimeBackwards`] naming line and frame.
 pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -115,7 +116,14 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         },
     };
     let rotation = get(KEY_ROTATION).unwrap_or("Quaternion").to_owned();
-    let declared: Option<usize> = get(KEY_TOTAL).and_then(|t| t.parse().ok());
+    let declared: Option<usize> = get(KEY_TOTAL)
+        .map(|t| {
+            t.parse().map_err(|_| SceneError::Header {
+                line,
+                reason: format!("{KEY_TOTAL:?} is {t:?}, not a whole number of frames"),
+            })
+        })
+        .transpose()?;
     let take = get(KEY_TAKE).map(str::to_owned);
 
     // 2.–7. the description rows, up to the `Frame,...` row
@@ -318,6 +326,14 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
                 found: r.len(),
             });
         }
+        if r.len() > width {
+            return Err(SceneError::ExtraFields {
+                line,
+                frame,
+                expected: width,
+                found: r.len(),
+            });
+        }
         let number = |j: usize, body: &str| -> Result<Option<f64>, SceneError> {
             let t = r.get(j).unwrap_or("").trim();
             if t.is_empty() {
@@ -328,6 +344,7 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
                 Ok(_) => Err(SceneError::NonFinite {
                     line,
                     frame,
+                    column: j + 1,
                     body: body.to_owned(),
                     text: t.to_owned(),
                 }),

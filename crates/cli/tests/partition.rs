@@ -159,3 +159,27 @@ fn bad_inputs_give_one_error_line_and_status_2() {
         &["option 0", "policy: state 0 is listed twice"],
     );
 }
+
+#[test]
+fn an_invalid_option_is_described_once() {
+    let corridor = fixtures().join("mdps/corridor.ron");
+    let ok = path_str(&corridor);
+    let action = scratch(
+        "action_once.json",
+        r#"{"options": [{"initiation": [0], "policy": [[0, 9]], "termination": [[1, 1.0]]}]}"#,
+    );
+    let p = path_str(&action);
+    check_error_is(
+        &["partition", "--mdp", ok, "--options", p],
+        &format!("error: {p}: option 0: state 0: action 9 is out of range: the MDP has 2 actions"),
+    );
+    let missing = scratch(
+        "missing_once.json",
+        r#"{"options": [{"initiation": [0], "policy": [[0, 0]]}]}"#,
+    );
+    let p = path_str(&missing);
+    check_error_is(
+        &["partition", "--mdp", ok, "--options", p],
+        &format!("error: {p}: option 0: policy has no action for non-terminal state 1"),
+    );
+}

@@ -110,3 +110,18 @@ fn non_convergence_is_reported_not_an_error() {
     assert_eq!(v["converged"], Value::Bool(false));
     assert_eq!(v["iterations"], Value::from(3));
 }
+
+#[test]
+fn an_invalid_row_is_described_once() {
+    let negative = scratch(
+        "negative_once.json",
+        r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, -0.5, 1, 0.0, false], [0, 0, 1.5, 1, 0.0, false]], "terminal_states": [1]}"#,
+    );
+    let p = path_str(&negative);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: transition row 0: state 0, action 0, next state 1: probability -0.5 is not a number in [0, 1]"
+        ),
+    );
+}

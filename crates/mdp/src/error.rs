@@ -234,13 +234,15 @@ pub enum MdpError {
         option: OptionId,
     },
     /// Something is wrong with one option of an SMDP.
-    #[error("option {option}: {source}")]
+    ///
+    /// The message ends with the message of `error`, which is therefore not also its
+    /// [`source`](std::error::Error::source): a chain of causes names the fault once.
+    #[error("option {option}: {error}")]
     InOption {
         /// The option.
         option: OptionId,
         /// What is wrong with it.
-        #[source]
-        source: Box<MdpError>,
+        error: Box<MdpError>,
     },
     /// A linear system of a dense solver is singular (for example `γ = 1` with a policy
     /// that never terminates).
@@ -282,13 +284,15 @@ pub enum MdpError {
         state: StateId,
     },
     /// A row of a tabular spec is malformed.
-    #[error("transition row {row}: {source}")]
+    ///
+    /// The message ends with the message of `error`, which is therefore not also its
+    /// [`source`](std::error::Error::source): a chain of causes names the fault once.
+    #[error("transition row {row}: {error}")]
     Row {
         /// The zero-based index of the row in the `transitions` list.
         row: usize,
         /// What is wrong with it.
-        #[source]
-        source: Box<MdpError>,
+        error: Box<MdpError>,
     },
     /// A document could not be parsed.
     #[error("{format} line {line}, column {column}: {message}")]
@@ -326,5 +330,42 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
             value,
             expected: "must be finite and > 0",
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message of `e` and of each of its sources, joined as the command line prints them.
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            text = format!("{text}: {c}");
+            cause = c.source();
+        }
+        text
+    }
+
+    #[test]
+    fn wrapped_errors_are_described_once() {
+        let inner = MdpError::StateWithoutAction { state: StateId(1) };
+        let row = MdpError::Row {
+            row: 3,
+            error: Box::new(inner.clone()),
+        };
+        assert_eq!(
+            chain(&row),
+            "transition row 3: state 1 is not terminal but has no available action"
+        );
+        let option = MdpError::InOption {
+            option: OptionId(2),
+            error: Box::new(inner),
+        };
+        assert_eq!(
+            chain(&option),
+            "option 2: state 1 is not terminal but has no available action"
+        );
     }
 }

@@ -583,7 +583,7 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
             if opt.n_states() != model.n_states() {
                 return Err(MdpError::InOption {
                     option: o,
-                    source: Box::new(MdpError::Length {
+                    error: Box::new(MdpError::Length {
                         what: "option",
                         expected: model.n_states(),
                         found: opt.n_states(),
@@ -752,7 +752,7 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
             .map(|(o, opt)| {
                 OptionModel::compute(self.model, opt, gamma, method).map_err(|e| MdpError::InOption {
                     option: o,
-                    source: Box::new(e),
+                    error: Box::new(e),
                 })
             })
             .collect()

@@ -177,7 +177,7 @@ fn check_row(
 ) -> Result<()> {
     crate::finite::check_row(s, a, next, p, r, n_states, n_actions).map_err(|e| MdpError::Row {
         row,
-        source: Box::new(e),
+        error: Box::new(e),
     })
 }
 

@@ -80,13 +80,15 @@ pub enum PartitionError {
         state: StateId,
     },
     /// An option of an options file is malformed.
-    #[error("option {option}: {source}")]
+    ///
+    /// The message ends with the message of `error`, which is therefore not also its
+    /// [`source`](std::error::Error::source): a chain of causes names the fault once.
+    #[error("option {option}: {error}")]
     InOption {
         /// The option (its position in the file).
         option: OptionId,
         /// What is wrong with it.
-        #[source]
-        source: Box<PartitionError>,
+        error: Box<PartitionError>,
     },
     /// An options file names an action that the model does not have.
     #[error("state {state}: action {action} is out of range: the MDP has {n_actions} actions")]

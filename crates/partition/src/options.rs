@@ -351,7 +351,7 @@ impl OptionSet {
             let termination: Vec<f64> = StateId::all(n).map(|x| o.beta(x)).collect();
             let wrap = |e: PartitionError| PartitionError::InOption {
                 option: OptionId::new(i),
-                source: Box::new(e),
+                error: Box::new(e),
             };
             let mut again = MarkovOption::new(mdp, live(o.initiation()), o.policy().clone(), termination.clone())
                 .map_err(|e| wrap(e.into()))?;

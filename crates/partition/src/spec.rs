@@ -133,11 +133,11 @@ impl OptionsSpec {
         for (i, o) in self.options.iter().enumerate() {
             let option = o.to_option(mdp).map_err(|e| PartitionError::InOption {
                 option: OptionId::new(i),
-                source: Box::new(e),
+                error: Box::new(e),
             })?;
             set.push_option(mdp, option).map_err(|e| PartitionError::InOption {
                 option: OptionId::new(i),
-                source: Box::new(e),
+                error: Box::new(e),
             })?;
         }
         Ok(BuiltOptions {

@@ -70,3 +70,12 @@ pub fn check_error(args: &[&str], expected: &[&str]) {
 pub fn path_str(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// Checks that `args` fail with status 2, print nothing on stdout and exactly the one
+/// stderr line `expected`.
+pub fn check_error_is(args: &[&str], expected: &str) {
+    let (code, stdout, stderr) = hirl(args);
+    assert_eq!(code, 2, "args {args:?}: stderr {stderr}");
+    assert!(stdout.is_empty(), "args {args:?}: stdout {stdout}");
+    assert_eq!(stderr, format!("{expected}\n"), "args {args:?}");
+}

@@ -125,3 +125,20 @@ fn an_invalid_row_is_described_once() {
         ),
     );
 }
+
+#[test]
+fn values_that_overflow_are_an_error_not_convergence() {
+    // 1e308 + 0.99 · 1e308 is beyond the largest f64: the second sweep gives +inf
+    let overflow = scratch(
+        "overflow.json",
+        r#"{"n_states": 1, "n_actions": 1, "transitions": [[0, 0, 1.0, 0, 1e308, false]]}"#,
+    );
+    let p = path_str(&overflow);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: value iteration: the value of state 0 is inf after sweep 2: \
+             the rewards are too large for the values to stay finite"
+        ),
+    );
+}

@@ -174,6 +174,21 @@ pub enum MdpError {
         /// The value.
         value: f64,
     },
+    /// An iterate of a solver is not finite: the rewards are too large for the values to
+    /// stay within the range of `f64` (whose largest number is about 1.8e308).
+    #[error(
+        "{what}: the value of state {state} is {value} after sweep {sweep}: the rewards are too large for the values to stay finite"
+    )]
+    NonFiniteIterate {
+        /// The solver.
+        what: &'static str,
+        /// The first state whose value is not finite.
+        state: StateId,
+        /// The sweep (counted from 1) that left the range.
+        sweep: usize,
+        /// Its value (infinite or NaN).
+        value: f64,
+    },
     /// A policy picks an action that is not available in a state.
     #[error("policy chooses action {action} in state {state}, where it is not available")]
     UnavailableAction {

@@ -762,7 +762,8 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
     /// choices of `s`, primitives with `R(s,a)` and `F = γ P`, options with `models`.
     ///
     /// # Errors
-    /// Invalid parameters; `models` not one per option.
+    /// Invalid parameters; `models` not one per option; [`MdpError::NonFiniteIterate`]
+    /// when a value becomes infinite or NaN.
     pub fn value_iteration(
         &self,
         models: &[OptionModel],
@@ -799,6 +800,9 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
             });
             std::mem::swap(&mut v, &mut next);
             iterations += 1;
+            if residual == f64::INFINITY {
+                crate::solve::check_iterate("SMDP value iteration", iterations, &v)?;
+            }
             if residual <= epsilon {
                 break;
             }

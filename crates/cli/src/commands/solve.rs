@@ -1,7 +1,7 @@
 //! `hirl solve`: value iteration on a tabular MDP.
 
 use crate::io::{load_mdp, print_json};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use hirl_mdp::{ActionId, ValueIteration, q_values};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -39,7 +39,7 @@ pub(crate) fn run(args: &Args) -> Result<()> {
         .max_iterations(args.max_iterations);
     solver.check()?;
     let mdp = load_mdp(&args.mdp)?;
-    let sol = solver.solve(&mdp)?;
+    let sol = solver.solve(&mdp).with_context(|| args.mdp.display().to_string())?;
     let q = q_values(&mdp, &sol.values, args.gamma).to_rows();
     print_json(&Output {
         values: sol.values,

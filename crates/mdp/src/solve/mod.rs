@@ -9,6 +9,7 @@ pub use soft::{SoftFiniteSolution, SoftSolution, SoftValueIteration, log_sum_exp
 pub use value_iteration::{ValueIteration, ValueSolution};
 
 use crate::StateId;
+use crate::error::{MdpError, Result};
 use crate::model::Mdp;
 use rayon::prelude::*;
 
@@ -114,7 +115,8 @@ impl Sweeper {
         Self::with(false)
     }
 
-    /// One sweep; returns `max_s |new[s] − old[s]|`.
+    /// One sweep; returns `max_s |new[s] − old[s]|`, infinite when a value is not finite
+    /// (see [`check_iterate`]).
     ///
     /// `new` must hold the iterate before `old` (the buffers of the previous sweep, swapped),
     /// or a copy of `old` on the first sweep.
@@ -157,7 +159,7 @@ impl Sweeper {
         self.changing.clear();
         for (&s, &v) in active.iter().zip(&self.values) {
             let s = s as usize;
-            let d = (v - old[s]).abs();
+            let d = change(v, old[s]);
             residual = if d > residual { d } else { residual };
             if v.to_bits() != old[s].to_bits() {
                 self.changing.push(s as u32);
@@ -203,6 +205,29 @@ impl Sweeper {
     }
 }
 
+/// `|new − old|`, infinite when it is NaN (a value that is or becomes infinite or NaN), so
+/// that a sweep that leaves the range of `f64` never looks converged.
+#[inline]
+fn change(new: f64, old: f64) -> f64 {
+    let d = (new - old).abs();
+    if d.is_nan() { f64::INFINITY } else { d }
+}
+
+/// [`MdpError::NonFiniteIterate`] for the first state whose value is not finite after sweep
+/// `sweep` of `what`. Solvers call it after each sweep whose residual is infinite, which
+/// every sweep that makes a value infinite or NaN has.
+pub(crate) fn check_iterate(what: &'static str, sweep: usize, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(s) => Err(MdpError::NonFiniteIterate {
+            what,
+            state: StateId::new(s),
+            sweep,
+            value: values[s],
+        }),
+        None => Ok(()),
+    }
+}
+
 /// One full Jacobi sweep over all `n` states.
 fn dense_sweep<F>(n: usize, old: &[f64], new: &mut [f64], update: &F) -> f64
 where
@@ -213,7 +238,7 @@ where
         for (i, out) in chunk.iter_mut().enumerate() {
             let s = base + i;
             let v = update(StateId::new(s), old);
-            let d = (v - old[s]).abs();
+            let d = change(v, old[s]);
             residual = if d > residual { d } else { residual };
             *out = v;
         }
@@ -233,4 +258,21 @@ where
 #[inline]
 pub(crate) fn bellman_max<M: Mdp + ?Sized>(model: &M, s: StateId, gamma: f64, values: &[f64]) -> f64 {
     model.bellman_max(s, gamma, values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_change_between_infinities_or_to_nan_is_infinite() {
+        assert_eq!(change(f64::INFINITY, f64::INFINITY), f64::INFINITY);
+        assert_eq!(change(f64::NEG_INFINITY, f64::NEG_INFINITY), f64::INFINITY);
+        assert_eq!(change(f64::NAN, 1.0), f64::INFINITY);
+        assert_eq!(change(3.0, 1.0), 2.0);
+        assert_eq!(
+            check_iterate("x", 4, &[1.0, f64::NAN]).unwrap_err().to_string(),
+            "x: the value of state 1 is NaN after sweep 4: the rewards are too large for the values to stay finite"
+        );
+    }
 }

@@ -1,6 +1,6 @@
 //! Policy evaluation, iterative and exact.
 
-use super::Sweeper;
+use super::{Sweeper, check_iterate};
 use crate::StateId;
 use crate::error::{MdpError, Result, check_positive, check_range};
 use crate::model::Mdp;
@@ -77,7 +77,8 @@ impl PolicyEvaluation {
     /// Evaluates `policy` on `model`.
     ///
     /// # Errors
-    /// Invalid parameters; a policy that does not fit the model (see [`Policy::check`]).
+    /// Invalid parameters; a policy that does not fit the model (see [`Policy::check`]);
+    /// [`MdpError::NonFiniteIterate`] when a value becomes infinite or NaN.
     pub fn evaluate<M: Mdp + ?Sized, P: Policy + Sync>(&self, model: &M, policy: &P) -> Result<Evaluation> {
         check_range("gamma", self.gamma, 0.0, 1.0, "must be in [0, 1]")?;
         check_positive("epsilon", self.epsilon)?;
@@ -95,6 +96,9 @@ impl PolicyEvaluation {
             });
             std::mem::swap(&mut v, &mut next);
             iterations += 1;
+            if residual == f64::INFINITY {
+                check_iterate("policy evaluation", iterations, &v)?;
+            }
             if residual <= self.epsilon {
                 break;
             }

@@ -1,6 +1,6 @@
 //! Soft (log-sum-exp) value iteration, discounted and finite-horizon.
 
-use super::Sweeper;
+use super::{Sweeper, check_iterate};
 use crate::error::{MdpError, Result, check_positive, check_range};
 use crate::model::Mdp;
 use crate::policy::{QTable, StochasticPolicy, q_values};
@@ -109,7 +109,8 @@ impl SoftValueIteration {
     /// Runs soft value iteration from `V = 0`.
     ///
     /// # Errors
-    /// Invalid parameters.
+    /// Invalid parameters; [`MdpError::NonFiniteIterate`] when a value becomes infinite or
+    /// NaN.
     pub fn solve<M: Mdp + ?Sized>(&self, model: &M) -> Result<SoftSolution> {
         check_range("gamma", self.gamma, 0.0, 1.0, "must be in [0, 1]")?;
         check_positive("temperature", self.temperature)?;
@@ -123,6 +124,9 @@ impl SoftValueIteration {
             residual = sweeper.sweep(model, &v, &mut next, |s, old| soft_max(model, s, gamma, tau, old));
             std::mem::swap(&mut v, &mut next);
             iterations += 1;
+            if residual == f64::INFINITY {
+                check_iterate("soft value iteration", iterations, &v)?;
+            }
             if residual <= self.epsilon {
                 break;
             }

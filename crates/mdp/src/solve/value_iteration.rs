@@ -1,6 +1,6 @@
 //! Value iteration.
 
-use super::{Sweeper, bellman_max};
+use super::{Sweeper, bellman_max, check_iterate};
 use crate::error::{MdpError, Result, check_positive, check_range};
 use crate::model::Mdp;
 use crate::policy::{DeterministicPolicy, greedy_policy};
@@ -115,7 +115,8 @@ impl ValueIteration {
     /// Runs value iteration from `V_0 = 0`.
     ///
     /// # Errors
-    /// Invalid parameters. Non-convergence is not an error: see
+    /// Invalid parameters; [`MdpError::NonFiniteIterate`] when a value becomes infinite or
+    /// NaN (rewards too large for `f64`). Non-convergence is not an error: see
     /// [`ValueSolution::converged`].
     pub fn solve<M: Mdp + ?Sized>(&self, model: &M) -> Result<ValueSolution> {
         self.solve_from(model, vec![0.0; model.n_states()])
@@ -124,7 +125,8 @@ impl ValueIteration {
     /// Runs value iteration from the given initial values (terminal entries are ignored).
     ///
     /// # Errors
-    /// Invalid parameters, initial values of the wrong length or not finite.
+    /// Invalid parameters, initial values of the wrong length or not finite;
+    /// [`MdpError::NonFiniteIterate`] when a value becomes infinite or NaN.
     pub fn solve_from<M: Mdp + ?Sized>(&self, model: &M, initial: Vec<f64>) -> Result<ValueSolution> {
         self.check()?;
         let n = model.n_states();
@@ -161,6 +163,9 @@ impl ValueIteration {
             residual = sweeper.sweep(model, &v, &mut next, |s, old| bellman_max(model, s, gamma, old));
             std::mem::swap(&mut v, &mut next);
             iterations += 1;
+            if residual == f64::INFINITY {
+                check_iterate("value iteration", iterations, &v)?;
+            }
             if residual <= self.epsilon {
                 break;
             }
@@ -173,5 +178,30 @@ impl ValueIteration {
             residual,
             converged: residual <= self.epsilon,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::FiniteMdp;
+
+    #[test]
+    fn values_that_overflow_are_an_error_not_convergence() {
+        // V_1 = 1e308; V_2 = 1e308 + 0.99 · 1e308 is beyond the largest f64
+        let mut b = FiniteMdp::builder(1, 1);
+        b.transition(0, 0, 0, 1.0, 1e308);
+        let mdp = b.build().unwrap();
+        for skip_settled in [true, false] {
+            let vi = ValueIteration {
+                skip_settled,
+                ..ValueIteration::new(0.99)
+            };
+            assert_eq!(
+                vi.solve(&mdp).unwrap_err().to_string(),
+                "value iteration: the value of state 0 is inf after sweep 2: \
+                 the rewards are too large for the values to stay finite"
+            );
+        }
     }
 }

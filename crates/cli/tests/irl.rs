@@ -163,3 +163,27 @@ fn irl_bad_inputs_give_one_error_line_and_status_2() {
     assert_eq!(code, 0);
     assert!(stdout.contains("\"converged\":true"), "{stdout}");
 }
+
+#[test]
+fn a_huge_number_of_actions_is_an_error_not_an_abort() {
+    let tera = scratch(
+        "huge_actions.json",
+        r#"{"n_states": 1, "n_actions": 1099511627776, "horizon": 5, "next_state": [[0]],
+            "features": [[1.0]], "demos": [[0]]}"#,
+    );
+    let p = path_str(&tera);
+    check_error_is(
+        &["irl", "--problem", p],
+        &format!("error: {p}: field next_state, entry 0: 1 entries for 1099511627776 actions"),
+    );
+    let max = scratch(
+        "max_actions.json",
+        r#"{"n_states": 2, "n_actions": 9223372036854775807, "horizon": 5, "next_state": [[0], [1]],
+            "features": [[1.0], [1.0]], "demos": [[0]]}"#,
+    );
+    let p = path_str(&max);
+    check_error_is(
+        &["irl", "--problem", p],
+        &format!("error: {p}: field next_state, entry 0: 1 entries for 9223372036854775807 actions"),
+    );
+}

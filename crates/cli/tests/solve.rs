@@ -142,3 +142,32 @@ fn values_that_overflow_are_an_error_not_convergence() {
         ),
     );
 }
+
+#[test]
+fn a_huge_number_of_actions_is_an_error_not_an_abort() {
+    let actions = scratch(
+        "huge_actions.json",
+        r#"{"n_states": 1, "n_actions": 1099511627776, "transitions": [[0, 0, 1.0, 0, 0.0, false]]}"#,
+    );
+    let p = path_str(&actions);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: an MDP of 1 states and 1099511627776 actions is too large: \
+             action ids are 32-bit, so at most 4294967295 actions"
+        ),
+    );
+    // (2^32 − 1)² (state, action) pairs fit in a usize, their table of offsets not in memory
+    let table = scratch(
+        "huge_table.json",
+        r#"{"n_states": 4294967295, "n_actions": 4294967295, "transitions": [[0, 0, 1.0, 0, 0.0, false]]}"#,
+    );
+    let p = path_str(&table);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: an MDP of 4294967295 states and 4294967295 actions is too large: \
+             its table of one entry per (state, action) pair cannot be allocated"
+        ),
+    );
+}

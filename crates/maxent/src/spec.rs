@@ -107,7 +107,8 @@ impl TryFrom<TableProblemSpec> for TableProblem {
                 format!("{} rows for {n} states", spec.next_state.len()),
             ));
         }
-        let mut next = Vec::with_capacity(n * a);
+        // sized by the rows given, not by `n_actions`, which a small file can make huge
+        let mut next = Vec::with_capacity(spec.next_state.iter().map(Vec::len).sum());
         for (s, row) in spec.next_state.iter().enumerate() {
             if row.len() != a {
                 return Err(field("next_state", s, format!("{} entries for {a} actions", row.len())));
@@ -257,5 +258,19 @@ mod tests {
         );
         let e = parse_table_problem("{\"n_states\": 4,\n \"n_actions\": }").unwrap_err();
         assert!(matches!(e, MaxEntError::Parse { line: 2, .. }), "{e}");
+    }
+
+    #[test]
+    fn a_huge_number_of_actions_is_an_error_not_an_abort() {
+        for n_actions in ["1099511627776", "9223372036854775807"] {
+            let text = format!(
+                r#"{{"n_states": 1, "n_actions": {n_actions}, "horizon": 5, "next_state": [[0]],
+                    "features": [[1.0]], "demos": [[0]]}}"#
+            );
+            assert_eq!(
+                parse_table_problem(&text).unwrap_err().to_string(),
+                format!("field next_state, entry 0: 1 entries for {n_actions} actions")
+            );
+        }
     }
 }

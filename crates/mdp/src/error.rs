@@ -276,6 +276,17 @@ pub enum MdpError {
         /// The limit.
         limit: usize,
     },
+    /// A model too large to hold: more states or actions than 32-bit ids can name, or more
+    /// `(state, action)` pairs than memory can hold.
+    #[error("an MDP of {n_states} states and {n_actions} actions is too large: {limit}")]
+    ModelTooLarge {
+        /// The number of states given.
+        n_states: usize,
+        /// The number of actions given.
+        n_actions: usize,
+        /// The limit exceeded.
+        limit: &'static str,
+    },
     /// A partition was given an empty block.
     #[error("block {block} of the partition is empty")]
     EmptyBlock {

@@ -238,29 +238,25 @@ impl FiniteMdpBuilder {
     /// Validates everything and builds the model.
     ///
     /// # Errors
-    /// The first broken rule, in the order: sizes, ids out of range, invalid
-    /// probabilities and rewards (in the order the rows were given), terminal states with
-    /// transitions, row sums off by more than 1e-9, non-terminal states without actions,
-    /// the initial distribution. When several rows are wrong, the error names the
-    /// first of them.
+    /// The first broken rule, in the order: sizes (no states or actions, or a model too
+    /// large for 32-bit ids or for the memory its tables need: [`MdpError::ModelTooLarge`]),
+    /// ids out of range, invalid probabilities and rewards (in the order the rows were
+    /// given), terminal states with transitions, row sums off by more than 1e-9,
+    /// non-terminal states without actions, the initial distribution. When several rows
+    /// are wrong, the error names the first of them.
     ///
     /// # Complexity
     /// O(S·A + m log m) for m rows.
     pub fn build(&self) -> Result<FiniteMdp> {
         let (n_states, n_actions) = (self.n_states, self.n_actions);
-        if n_states == 0 {
-            return Err(MdpError::NoStates);
-        }
-        if n_actions == 0 {
-            return Err(MdpError::NoActions);
-        }
-        if u32::try_from(n_states).is_err() {
-            return Err(MdpError::Length {
-                what: "states",
-                expected: u32::MAX as usize,
-                found: n_states,
+        let pairs = check_sizes(n_states, n_actions)?;
+        let (Some(mut row_start), Some(mut expected)) = (zeros::<usize>(pairs + 1), zeros::<f64>(pairs)) else {
+            return Err(MdpError::ModelTooLarge {
+                n_states,
+                n_actions,
+                limit: TABLE_LIMIT,
             });
-        }
+        };
         for r in &self.rows {
             check_raw(r, n_states, n_actions)?;
         }
@@ -283,11 +279,9 @@ impl FiniteMdpBuilder {
 
         let mut rows = self.rows.clone();
         rows.sort_by_key(|r| (r.state, r.action, r.next, r.done, r.order));
-        let mut row_start = vec![0usize; n_states * n_actions + 1];
         let mut transitions: Vec<Transition> = Vec::with_capacity(rows.len());
-        let mut expected = vec![0.0; n_states * n_actions];
         let mut i = 0;
-        for k in 0..n_states * n_actions {
+        for k in 0..pairs {
             row_start[k] = transitions.len();
             let (s, a) = (k / n_actions, k % n_actions);
             let mut sum = 0.0;
@@ -326,7 +320,7 @@ impl FiniteMdpBuilder {
                 });
             }
         }
-        row_start[n_states * n_actions] = transitions.len();
+        row_start[pairs] = transitions.len();
 
         for s in 0..n_states {
             let has_action = (0..n_actions).any(|a| row_start[s * n_actions + a + 1] > row_start[s * n_actions + a]);
@@ -380,6 +374,45 @@ impl FiniteMdpBuilder {
             initial,
         })
     }
+}
+
+/// The limit [`MdpError::ModelTooLarge`] names when the tables of a model cannot be had.
+const TABLE_LIMIT: &str = "its table of one entry per (state, action) pair cannot be allocated";
+
+/// Checks that a model of this size can be named with 32-bit ids and indexed; returns its
+/// number of `(state, action)` pairs.
+pub(crate) fn check_sizes(n_states: usize, n_actions: usize) -> Result<usize> {
+    if n_states == 0 {
+        return Err(MdpError::NoStates);
+    }
+    if n_actions == 0 {
+        return Err(MdpError::NoActions);
+    }
+    let too_large = |limit| MdpError::ModelTooLarge {
+        n_states,
+        n_actions,
+        limit,
+    };
+    if u32::try_from(n_states).is_err() {
+        return Err(too_large("state ids are 32-bit, so at most 4294967295 states"));
+    }
+    if u32::try_from(n_actions).is_err() {
+        return Err(too_large("action ids are 32-bit, so at most 4294967295 actions"));
+    }
+    // the table of row offsets has one entry more than there are pairs
+    match n_states.checked_mul(n_actions) {
+        Some(pairs) if pairs < usize::MAX => Ok(pairs),
+        _ => Err(too_large(TABLE_LIMIT)),
+    }
+}
+
+/// `len` zeros, or `None` when that much memory cannot be had (the sizes of a model come
+/// from its file, and a failed allocation would abort the process).
+fn zeros<T: Clone + Default>(len: usize) -> Option<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).ok()?;
+    v.resize(len, T::default());
+    Some(v)
 }
 
 fn check_raw(r: &RawRow, n_states: usize, n_actions: usize) -> Result<()> {
@@ -597,5 +630,30 @@ mod tests {
         chain(&mut b);
         let m = b.build().unwrap();
         assert_eq!(FiniteMdp::from_model(&m).unwrap(), m);
+    }
+
+    #[test]
+    fn a_model_too_large_to_hold_is_an_error_not_an_abort() {
+        let err = FiniteMdp::builder(1, 1 << 40).build().unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "an MDP of 1 states and 1099511627776 actions is too large: \
+             action ids are 32-bit, so at most 4294967295 actions"
+        );
+        let err = FiniteMdp::builder(1 << 32, 1).build().unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "an MDP of 4294967296 states and 1 actions is too large: \
+             state ids are 32-bit, so at most 4294967295 states"
+        );
+        // (2^32 − 1)² pairs fit in a usize, their table of offsets does not fit in memory
+        let n = u32::MAX as usize;
+        let mut b = FiniteMdp::builder(n, n);
+        b.transition(0, 0, 0, 1.0, 0.0);
+        assert_eq!(
+            b.build().unwrap_err().to_string(),
+            "an MDP of 4294967295 states and 4294967295 actions is too large: \
+             its table of one entry per (state, action) pair cannot be allocated"
+        );
     }
 }

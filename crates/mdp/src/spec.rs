@@ -181,23 +181,6 @@ fn check_row(
     })
 }
 
-fn check_sizes(n_states: usize, n_actions: usize) -> Result<()> {
-    if n_states == 0 {
-        return Err(MdpError::NoStates);
-    }
-    if n_actions == 0 {
-        return Err(MdpError::NoActions);
-    }
-    if u32::try_from(n_states).is_err() || n_states.checked_mul(n_actions).is_none() {
-        return Err(MdpError::Length {
-            what: "states",
-            expected: u32::MAX as usize,
-            found: n_states,
-        });
-    }
-    Ok(())
-}
-
 fn terminal_ids(terminal: &[u64], n_states: usize) -> Result<Vec<usize>> {
     terminal
         .iter()
@@ -216,7 +199,7 @@ impl TryFrom<&TabularSpec> for FiniteMdp {
 
     fn try_from(spec: &TabularSpec) -> Result<Self> {
         let (n, m) = (spec.n_states, spec.n_actions);
-        check_sizes(n, m)?;
+        crate::finite::check_sizes(n, m)?;
         let mut b = FiniteMdp::builder(n, m);
         for (i, &(s, a, p, next, r, done)) in spec.transitions.iter().enumerate() {
             check_row(i, (s, a, p, next, r), n, m)?;
@@ -252,7 +235,7 @@ impl TryFrom<&MdpSpec> for FiniteMdp {
 
     fn try_from(spec: &MdpSpec) -> Result<Self> {
         let (n, m) = (spec.n_states, spec.n_actions);
-        check_sizes(n, m)?;
+        crate::finite::check_sizes(n, m)?;
         let mut b = FiniteMdp::builder(n, m);
         for (i, t) in spec.transitions.iter().enumerate() {
             check_row(i, (t.state, t.action, t.prob, t.next, t.reward), n, m)?;

@@ -210,3 +210,22 @@ fn bad_inputs_give_one_error_line_and_status_2() {
         &["syntax.ron", "RON line 2"],
     );
 }
+
+#[test]
+fn rewards_too_large_for_q_learning_are_an_error_not_a_panic() {
+    let loop_ron = scratch(
+        "huge_rewards.ron",
+        "(n_states: 3, n_actions: 1, terminal: [2], transitions: [
+            (state: 0, action: 0, next: 1, prob: 1.0, reward: 1e308),
+            (state: 1, action: 0, next: 0, prob: 0.5, reward: 1e308),
+            (state: 1, action: 0, next: 2, prob: 0.5, reward: 0.0)])",
+    );
+    let p = path_str(&loop_ron);
+    check_error_is(
+        &["subgoals", "--mdp", p, "--learn", "q-learning", "--episodes", "50"],
+        &format!(
+            "error: {p}: state 0, action 0, next state 1: reward 1e308 is too large for Q-learning \
+             with gamma 0.99: values stay finite only for rewards up to 4.494e305 in magnitude"
+        ),
+    );
+}

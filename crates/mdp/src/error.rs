@@ -189,6 +189,25 @@ pub enum MdpError {
         /// Its value (infinite or NaN).
         value: f64,
     },
+    /// A reward is too large for a learner's values to be sure to stay finite (see
+    /// [`QLearner::with_initial_values`](crate::QLearner::with_initial_values)).
+    #[error(
+        "state {state}, action {action}, next state {next}: reward {reward:e} is too large for Q-learning with gamma {gamma}: values stay finite only for rewards up to {limit:.3e} in magnitude"
+    )]
+    RewardTooLarge {
+        /// Source state.
+        state: StateId,
+        /// Action.
+        action: ActionId,
+        /// Next state.
+        next: StateId,
+        /// The offending reward.
+        reward: f64,
+        /// The learner's discount factor.
+        gamma: f64,
+        /// The largest magnitude of reward allowed.
+        limit: f64,
+    },
     /// A policy picks an action that is not available in a state.
     #[error("policy chooses action {action} in state {state}, where it is not available")]
     UnavailableAction {

@@ -107,7 +107,9 @@ pub(crate) fn run(args: &Args) -> Result<()> {
 fn discover<M: Mdp>(model: &M, args: &Args, describe: &dyn Fn(StateId) -> Option<String>) -> Result<()> {
     let policy = match (&args.policy, args.learn) {
         (Some(path), _) => load_policy(path, model)?,
-        (None, Some(Learner::QLearning)) => learn(model, args.episodes.unwrap_or(1), args.seed)?,
+        (None, Some(Learner::QLearning)) => {
+            learn(model, args.episodes.unwrap_or(1), args.seed).with_context(|| args.mdp.display().to_string())?
+        }
         (None, None) => bail!("give --policy FILE or --learn q-learning"),
     };
     let d = SubgoalDiscovery::new(model, &policy, SubgoalParams::new(args.rho.unwrap_or(2.0)))?;

@@ -8,6 +8,7 @@ pub use smdp_q::{SmdpExploration, SmdpQLearner};
 
 use crate::StateId;
 use crate::error::{MdpError, Result};
+use crate::model::Mdp;
 use rand::{Rng, RngExt};
 
 /// ε-greedy choice among the entries of `row` that are not `-∞`: with probability
@@ -85,4 +86,64 @@ pub fn finite_initial(v: f64, expected: &'static str) -> Result<f64> {
             expected,
         })
     }
+}
+
+/// The largest magnitude a learner's values may reach: a quarter of the largest `f64`, so
+/// that the difference of a target and a value, and its product with `α ≤ 1`, never
+/// overflow, with room to spare for rounding.
+const VALUE_LIMIT: f64 = f64::MAX / 4.0;
+
+/// The number of updates a learner is taken never to exceed (its step counter is a `u64`).
+const MAX_UPDATES: f64 = u64::MAX as f64;
+
+/// The largest `|r|` for which a learner with discount `gamma` whose initial values have
+/// magnitude at most `largest_initial` (≤ [`VALUE_LIMIT`]) keeps every value within
+/// [`VALUE_LIMIT`].
+///
+/// An update moves `Q(s,c)` to a convex combination of itself and
+/// `R + γ^k max Q(s', ·)`, where `R` sums the `k ≥ 1` discounted rewards of the step (one
+/// for a primitive action). With `γ < 1` and `|r| ≤ ρ`, `|R| ≤ ρ (1 − γ^k) / (1 − γ)`, so the
+/// values never leave `max(largest_initial, ρ / (1 − γ))`. With any `γ ≤ 1` an update adds
+/// at most `k ρ` to the largest magnitude, so after `n` primitive steps in all it is at most
+/// `largest_initial + n ρ`. The limit is the larger `ρ` for which one of the two bounds is
+/// within [`VALUE_LIMIT`].
+fn reward_limit(gamma: f64, largest_initial: f64) -> f64 {
+    let for_ever = VALUE_LIMIT * (1.0 - gamma);
+    let for_max_updates = (VALUE_LIMIT - largest_initial) / MAX_UPDATES;
+    for_ever.max(for_max_updates)
+}
+
+/// Checks that a learner's values on `model` stay finite (see [`reward_limit`]): the
+/// largest initial magnitude, then every reward of an available transition.
+///
+/// # Errors
+/// [`MdpError::InvalidParameter`] naming `initial_q` when `largest_initial` exceeds
+/// [`VALUE_LIMIT`]; [`MdpError::RewardTooLarge`] for the first reward, in state and action
+/// order, beyond the limit.
+pub(crate) fn check_value_range<M: Mdp + ?Sized>(model: &M, gamma: f64, largest_initial: f64) -> Result<()> {
+    if largest_initial > VALUE_LIMIT {
+        return Err(MdpError::InvalidParameter {
+            name: "initial_q",
+            value: largest_initial,
+            expected: "must be at most f64::MAX / 4 in magnitude",
+        });
+    }
+    let limit = reward_limit(gamma, largest_initial);
+    for state in StateId::all(model.n_states()) {
+        for action in model.actions(state) {
+            for t in model.transitions(state, action) {
+                if t.reward.abs() > limit {
+                    return Err(MdpError::RewardTooLarge {
+                        state,
+                        action,
+                        next: t.next,
+                        reward: t.reward,
+                        gamma,
+                        limit,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
 }

@@ -167,7 +167,8 @@ impl<'m, M: Mdp + ?Sized> QLearner<'m, M> {
     /// A fresh agent with every available `Q(s, a) = initial_q`.
     ///
     /// # Errors
-    /// Invalid parameters.
+    /// Invalid parameters; rewards too large for the values to stay finite (as
+    /// [`QLearner::with_initial_values`]).
     pub fn new(model: &'m M, params: QLearning) -> Result<Self> {
         let init = params.initial_q;
         Self::with_initial_values(model, params, |_, _| init)
@@ -177,12 +178,21 @@ impl<'m, M: Mdp + ?Sized> QLearner<'m, M> {
     /// expected immediate reward `R(s, a)` (the value of acting once with the future taken
     /// as 0); `params.initial_q` is not used.
     ///
+    /// Every update is sure to keep the values finite: with `γ < 1` the values stay within
+    /// `max(|Q_0|, ρ / (1 − γ))` when every reward is within `±ρ`, and with any `γ` the
+    /// largest value grows by at most `ρ` per step; the agent is refused when neither
+    /// bound (over 2^64 steps for the second) stays within a quarter of the largest `f64`.
+    /// With `γ = 0.99` rewards up to about 4.5e305 in magnitude are accepted, with `γ = 1`
+    /// up to about 2.4e288.
+    ///
     /// # Errors
     /// Invalid parameters; [`MdpError::InvalidParameter`] naming `initial_q` when `initial`
-    /// gives a value that is not finite for an available pair.
+    /// gives a value that is not finite, or larger than `f64::MAX / 4` in magnitude, for an
+    /// available pair; [`MdpError::RewardTooLarge`] naming the first transition whose reward
+    /// is beyond the bound.
     ///
     /// # Complexity
-    /// One call of `initial` per available `(s, a)`.
+    /// One call of `initial` per available `(s, a)`, and one look at every transition.
     pub fn with_initial_values(
         model: &'m M,
         params: QLearning,
@@ -190,12 +200,15 @@ impl<'m, M: Mdp + ?Sized> QLearner<'m, M> {
     ) -> Result<Self> {
         params.check()?;
         let mut q = QTable::new(model, 0.0);
+        let mut largest_initial = 0.0f64;
         for s in StateId::all(model.n_states()) {
             for a in model.actions(s) {
-                *q.raw_mut(s, a) =
-                    super::finite_initial(initial(s, a), "must be finite for every available (state, action)")?;
+                let v = super::finite_initial(initial(s, a), "must be finite for every available (state, action)")?;
+                largest_initial = largest_initial.max(v.abs());
+                *q.raw_mut(s, a) = v;
             }
         }
+        super::check_value_range(model, params.gamma, largest_initial)?;
         let visits = Visits::new(model.n_states(), model.n_actions());
         let start = model.initial_distribution();
         Ok(Self {
@@ -346,5 +359,60 @@ mod tests {
                 |_, a| if a.index() == 1 { f64::NAN } else { 0.0 },
             );
         assert!(matches!(bad, Err(MdpError::InvalidParameter { name: "initial_q", .. })));
+    }
+
+    /// 0 → 1 → 0 … with rewards `reward`, ended from 1 with probability 1/2.
+    fn loop_paying(reward: f64) -> FiniteMdp {
+        let mut b = FiniteMdp::builder(3, 1);
+        b.transition(0, 0, 1, 1.0, reward)
+            .transition(1, 0, 0, 0.5, reward)
+            .transition(1, 0, 2, 0.5, 0.0)
+            .terminal(2)
+            .initial_state(0);
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn rewards_too_large_for_finite_values_are_refused() {
+        let mdp = loop_paying(1e308);
+        assert_eq!(
+            QLearner::new(&mdp, QLearning::default()).unwrap_err().to_string(),
+            "state 0, action 0, next state 1: reward 1e308 is too large for Q-learning with gamma 0.99: \
+             values stay finite only for rewards up to 4.494e305 in magnitude"
+        );
+        let undiscounted = QLearning {
+            gamma: 1.0,
+            ..QLearning::default()
+        };
+        assert_eq!(
+            QLearner::new(&loop_paying(-1e290), undiscounted)
+                .unwrap_err()
+                .to_string(),
+            "state 0, action 0, next state 1: reward -1e290 is too large for Q-learning with gamma 1: \
+             values stay finite only for rewards up to 2.436e288 in magnitude"
+        );
+        let huge_start = QLearning {
+            initial_q: 1e308,
+            ..QLearning::default()
+        };
+        assert!(matches!(
+            QLearner::new(&loop_paying(1.0), huge_start),
+            Err(MdpError::InvalidParameter { name: "initial_q", .. })
+        ));
+    }
+
+    #[test]
+    fn rewards_within_the_bound_keep_the_values_finite() {
+        // a loop that never ends: Q(0, 0) tends to r / (1 − γ) = 4.4e307, near the bound
+        let mut b = FiniteMdp::builder(1, 1);
+        b.transition(0, 0, 0, 1.0, 4.4e305);
+        let mdp = b.build().unwrap();
+        let mut agent = QLearner::new(&mdp, QLearning::default()).unwrap();
+        let mut rng = crate::rng_stream(7, 0);
+        for _ in 0..100 {
+            agent.episode(&mut rng);
+        }
+        let q = agent.q().get(StateId(0), ActionId(0)).unwrap();
+        assert!((q / 4.4e307 - 1.0).abs() < 1e-6, "Q(0, 0) = {q:e}");
     }
 }

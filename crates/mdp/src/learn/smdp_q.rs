@@ -49,7 +49,8 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
     /// A fresh learner with every available `Q(s, c) = initial_q`.
     ///
     /// # Errors
-    /// Invalid parameters.
+    /// Invalid parameters; rewards too large for the values to stay finite (as
+    /// [`SmdpQLearner::with_initial_values`]).
     pub fn new(smdp: &'s Smdp<'m, M>, params: QLearning) -> Result<Self> {
         let init = params.initial_q;
         Self::with_initial_values(smdp, params, |_, _| init)
@@ -60,12 +61,20 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
     /// the value of executing `c` once with the future taken as 0, see
     /// [`Smdp::option_models`]); `params.initial_q` is not used.
     ///
+    /// The rewards of the model are checked as
+    /// [`QLearner::with_initial_values`](super::QLearner::with_initial_values) checks
+    /// them, which bounds the values of options too: an option's reward is a discounted sum
+    /// of the rewards of its steps.
+    ///
     /// # Errors
     /// Invalid parameters; [`MdpError::InvalidParameter`] naming `initial_q` when `initial`
-    /// gives a value that is not finite for an available pair.
+    /// gives a value that is not finite, or larger than `f64::MAX / 4` in magnitude, for an
+    /// available pair; [`MdpError::RewardTooLarge`] naming the first transition of the model
+    /// whose reward is beyond the bound.
     ///
     /// # Complexity
-    /// One call of `initial` per available `(s, c)`.
+    /// One call of `initial` per available `(s, c)`, and one look at every transition of the
+    /// model.
     pub fn with_initial_values(
         smdp: &'s Smdp<'m, M>,
         params: QLearning,
@@ -75,12 +84,15 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
         let n = smdp.model().n_states();
         let width = smdp.n_choices();
         let mut q = vec![f64::NEG_INFINITY; n * width];
+        let mut largest_initial = 0.0f64;
         for s in StateId::all(n) {
             for c in smdp.choices(s) {
-                q[s.index() * width + smdp.index_of(c)] =
-                    super::finite_initial(initial(s, c), "must be finite for every available (state, choice)")?;
+                let v = super::finite_initial(initial(s, c), "must be finite for every available (state, choice)")?;
+                largest_initial = largest_initial.max(v.abs());
+                q[s.index() * width + smdp.index_of(c)] = v;
             }
         }
+        super::check_value_range(smdp.model(), params.gamma, largest_initial)?;
         let start = smdp.model().initial_distribution();
         Ok(Self {
             smdp,
@@ -269,5 +281,21 @@ mod tests {
         assert_eq!(constant.row(StateId(0)), &[3.0, 3.0]);
         let bad = SmdpQLearner::with_initial_values(&smdp, params, |_, _| f64::INFINITY);
         assert!(matches!(bad, Err(MdpError::InvalidParameter { name: "initial_q", .. })));
+    }
+
+    #[test]
+    fn rewards_too_large_for_finite_values_are_refused() {
+        let mut b = FiniteMdp::builder(3, 1);
+        b.transition(0, 0, 1, 1.0, -1.0)
+            .transition(1, 0, 2, 1.0, 1e308)
+            .terminal(2)
+            .initial_state(0);
+        let mdp = b.build().unwrap();
+        let smdp = Smdp::new(&mdp, Vec::new(), true).unwrap();
+        assert_eq!(
+            SmdpQLearner::new(&smdp, QLearning::default()).unwrap_err().to_string(),
+            "state 1, action 0, next state 2: reward 1e308 is too large for Q-learning with gamma 0.99: \
+             values stay finite only for rewards up to 4.494e305 in magnitude"
+        );
     }
 }

@@ -13,7 +13,8 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "hirl", version, about, long_about = None)]
 struct Cli {
-    /// Worker threads for parallel solvers (default: all cores). Results do not depend on it.
+    /// Worker threads for parallel solvers (default: all cores; at most 1024). Results do
+    /// not depend on it.
     #[arg(long, global = true, value_name = "N")]
     threads: Option<usize>,
 
@@ -37,9 +38,17 @@ enum Command {
     Nav(commands::nav::Args),
 }
 
+/// The most worker threads `--threads` accepts: more than the cores of any machine the
+/// solvers run on, few enough that starting the pool cannot exhaust the system.
+const MAX_THREADS: usize = 1024;
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     if let Some(n) = cli.threads {
         anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        anyhow::ensure!(
+            n <= MAX_THREADS,
+            "--threads {n} is more than the limit of {MAX_THREADS}"
+        );
         rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
     }
     match cli.command {

@@ -171,3 +171,16 @@ fn a_huge_number_of_actions_is_an_error_not_an_abort() {
         ),
     );
 }
+
+#[test]
+fn too_many_threads_is_an_error_not_a_hang() {
+    let env = fixtures().join("envs/frozenlake4x4.json");
+    check_error_is(
+        &["--threads", "100000000", "solve", "--mdp", path_str(&env)],
+        "error: --threads 100000000 is more than the limit of 1024",
+    );
+    check_error_is(
+        &["--threads", "1025", "solve", "--mdp", path_str(&env)],
+        "error: --threads 1025 is more than the limit of 1024",
+    );
+}

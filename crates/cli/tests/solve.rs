@@ -184,3 +184,34 @@ fn too_many_threads_is_an_error_not_a_hang() {
         "error: --threads 1025 is more than the limit of 1024",
     );
 }
+
+#[test]
+fn states_out_of_range_name_their_field() {
+    let terminal = scratch(
+        "terminal_range.json",
+        r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, 1.0, 1, 0, false]], "terminal_states": [5]}"#,
+    );
+    let p = path_str(&terminal);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!("error: {p}: terminal_states: state 5 is out of range: the MDP has 2 states"),
+    );
+    let ron_terminal = scratch(
+        "terminal_range.ron",
+        "(n_states: 2, n_actions: 1, terminal: [5], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
+    );
+    let p = path_str(&ron_terminal);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!("error: {p}: terminal: state 5 is out of range: the MDP has 2 states"),
+    );
+    let initial = scratch(
+        "initial_range.ron",
+        "(n_states: 2, n_actions: 1, terminal: [1], initial: [(7, 1.0)], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
+    );
+    let p = path_str(&initial);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!("error: {p}: initial: state 7 is out of range: the MDP has 2 states"),
+    );
+}

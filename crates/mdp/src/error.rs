@@ -46,6 +46,16 @@ pub enum MdpError {
         /// The number of states.
         n_states: usize,
     },
+    /// A state listed in a field of a document is not below the number of states.
+    #[error("{field}: state {state} is out of range: the MDP has {n_states} states")]
+    StateOutOfRangeIn {
+        /// The field (`terminal_states`, `initial`, `subgoals`, ...).
+        field: &'static str,
+        /// The id as given.
+        state: u64,
+        /// The number of states.
+        n_states: usize,
+    },
     /// An action id is not below the number of actions.
     #[error("action {action} is out of range: the MDP has {n_actions} actions")]
     ActionOutOfRange {

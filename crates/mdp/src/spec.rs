@@ -181,14 +181,15 @@ fn check_row(
     })
 }
 
-fn terminal_ids(terminal: &[u64], n_states: usize) -> Result<Vec<usize>> {
-    terminal
-        .iter()
-        .map(|&s| {
-            if s < n_states as u64 {
-                Ok(s as usize)
+/// The states of `field`, each checked to be below `n_states`.
+fn state_ids(field: &'static str, states: impl IntoIterator<Item = u64>, n_states: usize) -> Result<Vec<usize>> {
+    states
+        .into_iter()
+        .map(|state| {
+            if state < n_states as u64 {
+                Ok(state as usize)
             } else {
-                Err(MdpError::StateOutOfRange { state: s, n_states })
+                Err(MdpError::StateOutOfRangeIn { field, state, n_states })
             }
         })
         .collect()
@@ -205,7 +206,7 @@ impl TryFrom<&TabularSpec> for FiniteMdp {
             check_row(i, (s, a, p, next, r), n, m)?;
             b.transition_done(s as usize, a as usize, next as usize, p, r, done);
         }
-        for s in terminal_ids(&spec.terminal_states, n)? {
+        for s in state_ids("terminal_states", spec.terminal_states.iter().copied(), n)? {
             b.terminal(s);
         }
         if let Some(dense) = &spec.initial_state_distribution {
@@ -248,16 +249,12 @@ impl TryFrom<&MdpSpec> for FiniteMdp {
                 t.done,
             );
         }
-        for s in terminal_ids(&spec.terminal, n)? {
+        for s in state_ids("terminal", spec.terminal.iter().copied(), n)? {
             b.terminal(s);
         }
         if !spec.initial.is_empty() {
-            for &(s, _) in &spec.initial {
-                if s >= n as u64 {
-                    return Err(MdpError::StateOutOfRange { state: s, n_states: n });
-                }
-            }
-            b.initial(spec.initial.iter().map(|&(s, p)| (s as usize, p)));
+            let states = state_ids("initial", spec.initial.iter().map(|&(s, _)| s), n)?;
+            b.initial(states.into_iter().zip(spec.initial.iter().map(|&(_, p)| p)));
         }
         b.build()
     }
@@ -355,5 +352,30 @@ mod tests {
         let again =
             FiniteMdp::try_from(&TabularSpec::from_json(&serde_json::to_string(&spec).unwrap()).unwrap()).unwrap();
         assert_eq!(m, again);
+    }
+
+    #[test]
+    fn states_out_of_range_name_their_field() {
+        let json = r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, 1.0, 1, 0.0, false]],
+            "terminal_states": [5]}"#;
+        assert_eq!(
+            parse_json(json).unwrap_err().to_string(),
+            "terminal_states: state 5 is out of range: the MDP has 2 states"
+        );
+        let row = "transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)]";
+        assert_eq!(
+            parse_ron(&format!("(n_states: 2, n_actions: 1, terminal: [5], {row})"))
+                .unwrap_err()
+                .to_string(),
+            "terminal: state 5 is out of range: the MDP has 2 states"
+        );
+        assert_eq!(
+            parse_ron(&format!(
+                "(n_states: 2, n_actions: 1, terminal: [1], initial: [(7, 1.0)], {row})"
+            ))
+            .unwrap_err()
+            .to_string(),
+            "initial: state 7 is out of range: the MDP has 2 states"
+        );
     }
 }

@@ -153,7 +153,7 @@ impl OptionSpec {
         let initiation = StateSet::from_states(n, states(n, &self.initiation, "initiation")?)?;
         let mut actions: Vec<Option<ActionId>> = vec![None; n];
         for &(s, a) in &self.policy {
-            let state = state(n, s)?;
+            let state = state(n, s, "policy")?;
             if a >= mdp.n_actions() as u64 {
                 return Err(PartitionError::ActionOutOfRange {
                     state,
@@ -168,7 +168,7 @@ impl OptionSpec {
         let mut beta = vec![0.0; n];
         let mut seen = StateSet::empty(n);
         for &(s, b) in &self.termination {
-            let state = state(n, s)?;
+            let state = state(n, s, "termination")?;
             if !seen.insert(state) {
                 return Err(PartitionError::DuplicateState {
                     what: "termination",
@@ -186,11 +186,17 @@ impl OptionSpec {
     }
 }
 
-fn state(n: usize, s: u64) -> Result<StateId> {
+/// State `s` of the list `field`, checked to be below `n`.
+fn state(n: usize, s: u64, field: &'static str) -> Result<StateId> {
     if s < n as u64 {
         Ok(StateId::new(s as usize))
     } else {
-        Err(MdpError::StateOutOfRange { state: s, n_states: n }.into())
+        Err(MdpError::StateOutOfRangeIn {
+            field,
+            state: s,
+            n_states: n,
+        }
+        .into())
     }
 }
 
@@ -198,7 +204,7 @@ fn states(n: usize, list: &[u64], what: &'static str) -> Result<Vec<StateId>> {
     let mut seen = StateSet::empty(n);
     list.iter()
         .map(|&s| {
-            let st = state(n, s)?;
+            let st = state(n, s, what)?;
             if !seen.insert(st) {
                 return Err(PartitionError::DuplicateState { what, state: st });
             }
@@ -249,8 +255,12 @@ mod tests {
         let build = |json: &str| OptionsSpec::from_json(json).and_then(|s| s.build(&m, &p)).unwrap_err();
         assert_eq!(build("{}"), PartitionError::EmptyOptions);
         assert_eq!(
-            build(r#"{"subgoals": [9]}"#),
-            PartitionError::Mdp(MdpError::StateOutOfRange { state: 9, n_states: 4 })
+            build(r#"{"subgoals": [9]}"#).to_string(),
+            "subgoals: state 9 is out of range: the MDP has 4 states"
+        );
+        assert_eq!(
+            build(r#"{"options": [{"initiation": [8], "policy": [[0, 0]]}]}"#).to_string(),
+            "option 0: initiation: state 8 is out of range: the MDP has 4 states"
         );
         assert_eq!(
             build(r#"{"subgoals": [1, 1]}"#),

@@ -110,3 +110,108 @@ fn non_convergence_is_reported_not_an_error() {
     assert_eq!(v["converged"], Value::Bool(false));
     assert_eq!(v["iterations"], Value::from(3));
 }
+
+#[test]
+fn an_invalid_row_is_described_once() {
+    let negative = scratch(
+        "negative_once.json",
+        r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, -0.5, 1, 0.0, false], [0, 0, 1.5, 1, 0.0, false]], "terminal_states": [1]}"#,
+    );
+    let p = path_str(&negative);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: transition row 0: state 0, action 0, next state 1: probability -0.5 is not a number in [0, 1]"
+        ),
+    );
+}
+
+#[test]
+fn values_that_overflow_are_an_error_not_convergence() {
+    // 1e308 + 0.99 · 1e308 is beyond the largest f64: the second sweep gives +inf
+    let overflow = scratch(
+        "overflow.json",
+        r#"{"n_states": 1, "n_actions": 1, "transitions": [[0, 0, 1.0, 0, 1e308, false]]}"#,
+    );
+    let p = path_str(&overflow);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: value iteration: the value of state 0 is inf after sweep 2: \
+             the rewards are too large for the values to stay finite"
+        ),
+    );
+}
+
+#[test]
+fn a_huge_number_of_actions_is_an_error_not_an_abort() {
+    let actions = scratch(
+        "huge_actions.json",
+        r#"{"n_states": 1, "n_actions": 1099511627776, "transitions": [[0, 0, 1.0, 0, 0.0, false]]}"#,
+    );
+    let p = path_str(&actions);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: an MDP of 1 states and 1099511627776 actions is too large: \
+             action ids are 32-bit, so at most 4294967295 actions"
+        ),
+    );
+    // (2^32 − 1)² (state, action) pairs fit in a usize, their table of offsets not in memory
+    let table = scratch(
+        "huge_table.json",
+        r#"{"n_states": 4294967295, "n_actions": 4294967295, "transitions": [[0, 0, 1.0, 0, 0.0, false]]}"#,
+    );
+    let p = path_str(&table);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!(
+            "error: {p}: an MDP of 4294967295 states and 4294967295 actions is too large: \
+             its table of one entry per (state, action) pair cannot be allocated"
+        ),
+    );
+}
+
+#[test]
+fn too_many_threads_is_an_error_not_a_hang() {
+    let env = fixtures().join("envs/frozenlake4x4.json");
+    check_error_is(
+        &["--threads", "100000000", "solve", "--mdp", path_str(&env)],
+        "error: --threads 100000000 is more than the limit of 1024",
+    );
+    check_error_is(
+        &["--threads", "1025", "solve", "--mdp", path_str(&env)],
+        "error: --threads 1025 is more than the limit of 1024",
+    );
+}
+
+#[test]
+fn states_out_of_range_name_their_field() {
+    let terminal = scratch(
+        "terminal_range.json",
+        r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, 1.0, 1, 0, false]], "terminal_states": [5]}"#,
+    );
+    let p = path_str(&terminal);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!("error: {p}: terminal_states: state 5 is out of range: the MDP has 2 states"),
+    );
+    let ron_terminal = scratch(
+        "terminal_range.ron",
+        "(n_states: 2, n_actions: 1, terminal: [5], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
+    );
+    let p = path_str(&ron_terminal);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!("error: {p}: terminal: state 5 is out of range: the MDP has 2 states"),
+    );
+    let initial = scratch(
+        "initial_range.ron",
+        "(n_states: 2, n_actions: 1, terminal: [1], initial: [(7, 1.0)], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
+    );
+    let p = path_str(&initial);
+    check_error_is(
+        &["solve", "--mdp", p],
+        &format!("error: {p}: initial: state 7 is out of range: the MDP has 2 states"),
+    );
+}

@@ -46,6 +46,16 @@ pub enum MdpError {
         /// The number of states.
         n_states: usize,
     },
+    /// A state listed in a field of a document is not below the number of states.
+    #[error("{field}: state {state} is out of range: the MDP has {n_states} states")]
+    StateOutOfRangeIn {
+        /// The field (`terminal_states`, `initial`, `subgoals`, ...).
+        field: &'static str,
+        /// The id as given.
+        state: u64,
+        /// The number of states.
+        n_states: usize,
+    },
     /// An action id is not below the number of actions.
     #[error("action {action} is out of range: the MDP has {n_actions} actions")]
     ActionOutOfRange {
@@ -174,6 +184,40 @@ pub enum MdpError {
         /// The value.
         value: f64,
     },
+    /// An iterate of a solver is not finite: the rewards are too large for the values to
+    /// stay within the range of `f64` (whose largest number is about 1.8e308).
+    #[error(
+        "{what}: the value of state {state} is {value} after sweep {sweep}: the rewards are too large for the values to stay finite"
+    )]
+    NonFiniteIterate {
+        /// The solver.
+        what: &'static str,
+        /// The first state whose value is not finite.
+        state: StateId,
+        /// The sweep (counted from 1) that left the range.
+        sweep: usize,
+        /// Its value (infinite or NaN).
+        value: f64,
+    },
+    /// A reward is too large for a learner's values to be sure to stay finite (see
+    /// [`QLearner::with_initial_values`](crate::QLearner::with_initial_values)).
+    #[error(
+        "state {state}, action {action}, next state {next}: reward {reward:e} is too large for Q-learning with gamma {gamma}: values stay finite only for rewards up to {limit:.3e} in magnitude"
+    )]
+    RewardTooLarge {
+        /// Source state.
+        state: StateId,
+        /// Action.
+        action: ActionId,
+        /// Next state.
+        next: StateId,
+        /// The offending reward.
+        reward: f64,
+        /// The learner's discount factor.
+        gamma: f64,
+        /// The largest magnitude of reward allowed.
+        limit: f64,
+    },
     /// A policy picks an action that is not available in a state.
     #[error("policy chooses action {action} in state {state}, where it is not available")]
     UnavailableAction {
@@ -234,13 +278,15 @@ pub enum MdpError {
         option: OptionId,
     },
     /// Something is wrong with one option of an SMDP.
-    #[error("option {option}: {source}")]
+    ///
+    /// The message ends with the message of `error`, which is therefore not also its
+    /// [`source`](std::error::Error::source): a chain of causes names the fault once.
+    #[error("option {option}: {error}")]
     InOption {
         /// The option.
         option: OptionId,
         /// What is wrong with it.
-        #[source]
-        source: Box<MdpError>,
+        error: Box<MdpError>,
     },
     /// A linear system of a dense solver is singular (for example `γ = 1` with a policy
     /// that never terminates).
@@ -258,6 +304,17 @@ pub enum MdpError {
         n: usize,
         /// The limit.
         limit: usize,
+    },
+    /// A model too large to hold: more states or actions than 32-bit ids can name, or more
+    /// `(state, action)` pairs than memory can hold.
+    #[error("an MDP of {n_states} states and {n_actions} actions is too large: {limit}")]
+    ModelTooLarge {
+        /// The number of states given.
+        n_states: usize,
+        /// The number of actions given.
+        n_actions: usize,
+        /// The limit exceeded.
+        limit: &'static str,
     },
     /// A partition was given an empty block.
     #[error("block {block} of the partition is empty")]
@@ -282,13 +339,15 @@ pub enum MdpError {
         state: StateId,
     },
     /// A row of a tabular spec is malformed.
-    #[error("transition row {row}: {source}")]
+    ///
+    /// The message ends with the message of `error`, which is therefore not also its
+    /// [`source`](std::error::Error::source): a chain of causes names the fault once.
+    #[error("transition row {row}: {error}")]
     Row {
         /// The zero-based index of the row in the `transitions` list.
         row: usize,
         /// What is wrong with it.
-        #[source]
-        source: Box<MdpError>,
+        error: Box<MdpError>,
     },
     /// A document could not be parsed.
     #[error("{format} line {line}, column {column}: {message}")]
@@ -326,5 +385,42 @@ pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<()> {
             value,
             expected: "must be finite and > 0",
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The message of `e` and of each of its sources, joined as the command line prints them.
+    fn chain(e: &dyn std::error::Error) -> String {
+        let mut text = e.to_string();
+        let mut cause = e.source();
+        while let Some(c) = cause {
+            text = format!("{text}: {c}");
+            cause = c.source();
+        }
+        text
+    }
+
+    #[test]
+    fn wrapped_errors_are_described_once() {
+        let inner = MdpError::StateWithoutAction { state: StateId(1) };
+        let row = MdpError::Row {
+            row: 3,
+            error: Box::new(inner.clone()),
+        };
+        assert_eq!(
+            chain(&row),
+            "transition row 3: state 1 is not terminal but has no available action"
+        );
+        let option = MdpError::InOption {
+            option: OptionId(2),
+            error: Box::new(inner),
+        };
+        assert_eq!(
+            chain(&option),
+            "option 2: state 1 is not terminal but has no available action"
+        );
     }
 }

@@ -158,7 +158,9 @@ pub struct SoftFiniteSolution {
 /// `π_t = exp((Q_t − V_t)/τ)`, for `t = T−1, …, 0`. Terminal states keep value 0.
 ///
 /// # Errors
-/// Invalid `gamma` or `temperature`; `final_values` of the wrong length or not finite.
+/// Invalid `gamma` or `temperature`; `final_values` of the wrong length or not finite;
+/// [`MdpError::NonFiniteIterate`] when a value leaves the range of doubles (rewards too large
+/// for the horizon).
 ///
 /// # Complexity
 /// O(T · transitions) time, O(T · S · A) memory for the policies.
@@ -197,7 +199,7 @@ pub fn soft_value_iteration_finite<M: Mdp + ?Sized>(
     };
     let mut values = vec![last];
     let mut policies = Vec::with_capacity(horizon);
-    for _ in 0..horizon {
+    for step in 1..=horizon {
         let next_v = values.last().map(Vec::as_slice).unwrap_or(&[]);
         let q = q_values(model, next_v, gamma);
         let mut v = vec![0.0; n];
@@ -205,6 +207,14 @@ pub fn soft_value_iteration_finite<M: Mdp + ?Sized>(
             if !model.is_terminal(s) {
                 v[s.index()] = temperature * log_sum_exp(q.row(s).iter().map(|x| x / temperature));
             }
+        }
+        if let Some((s, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(MdpError::NonFiniteIterate {
+                what: "finite-horizon soft value iteration",
+                state: StateId::new(s),
+                sweep: step,
+                value,
+            });
         }
         policies.push(q.boltzmann(temperature)?);
         values.push(v);
@@ -217,6 +227,24 @@ pub fn soft_value_iteration_finite<M: Mdp + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn finite_horizon_values_that_overflow_are_an_error() {
+        // one state looping on itself with reward 1e308: V_2 = 2e308 is infinite
+        let mut b = crate::FiniteMdp::builder(1, 1);
+        b.transition(0, 0, 0, 1.0, 1e308);
+        let m = b.build().unwrap();
+        assert!(soft_value_iteration_finite(&m, 1, 1.0, 1.0, None).is_ok());
+        assert_eq!(
+            soft_value_iteration_finite(&m, 2, 1.0, 1.0, None).unwrap_err(),
+            MdpError::NonFiniteIterate {
+                what: "finite-horizon soft value iteration",
+                state: StateId(0),
+                sweep: 2,
+                value: f64::INFINITY,
+            }
+        );
+    }
 
     #[test]
     fn log_sum_exp_is_stable() {

@@ -121,7 +121,7 @@ impl<'s, 'm, M: Mdp + ?Sized> SmdpQLearner<'s, 'm, M> {
     /// The entry of `(s, c)`, `None` for a state or choice the SMDP does not have.
     fn slot(&self, s: StateId, c: Choice) -> Option<usize> {
         let i = self.smdp.try_index_of(c)?;
-        (s.index() < self.q.len() / self.width.max(1)).then(|| s.index() * self.width + i)
+        (s.index() < self.smdp.model().n_states()).then(|| s.index() * self.width + i)
     }
 
     /// `Q(s, c)`, or `None` when `c` cannot be chosen in `s` (or either is out of range).

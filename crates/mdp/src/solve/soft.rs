@@ -208,14 +208,7 @@ pub fn soft_value_iteration_finite<M: Mdp + ?Sized>(
                 v[s.index()] = temperature * log_sum_exp(q.row(s).iter().map(|x| x / temperature));
             }
         }
-        if let Some((s, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-            return Err(MdpError::NonFiniteIterate {
-                what: "finite-horizon soft value iteration",
-                state: StateId::new(s),
-                sweep: step,
-                value,
-            });
-        }
+        check_iterate("finite-horizon soft value iteration", step, &v)?;
         policies.push(q.boltzmann(temperature)?);
         values.push(v);
     }

@@ -9,7 +9,7 @@
 //! the episode and `R(s,a)` is the expected reward, exactly what
 //! [`OptionModel`] gives for [`MarkovOption::primitive`].
 
-use crate::error::{PartitionError, Result, check_range};
+use crate::error::{PartitionError, Result, check_range, choice_number};
 use hirl_mdp::{ActionId, Choice, MarkovOption, Mdp, MdpError, OptionId, OptionModel, StateId, StateSet};
 
 /// Tolerance on the row sums of `F`: a row may sum to at most `1 + ROW_TOLERANCE`.
@@ -148,10 +148,7 @@ impl ChoiceModel {
         let n = available.n_states();
         if start.is_empty() {
             return Err(PartitionError::BadRow {
-                choice: match choice {
-                    Choice::Primitive(a) => a.index(),
-                    Choice::Option(o) => o.index(),
-                },
+                choice: choice_number(choice),
                 state: StateId(0),
                 problem: "row starts are empty: they need one entry more than the states",
                 value: 0.0,
@@ -205,10 +202,7 @@ impl ChoiceModel {
 
     fn validate(&self) -> Result<()> {
         let n = self.available.n_states();
-        let choice = match self.choice {
-            Choice::Primitive(a) => a.index(),
-            Choice::Option(o) => o.index(),
-        };
+        let choice = choice_number(self.choice);
         let bad = |state: usize, problem: &'static str, value: f64| PartitionError::BadRow {
             choice,
             state: StateId::new(state),

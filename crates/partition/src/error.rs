@@ -1,6 +1,6 @@
 //! The error type of `hirl-partition`.
 
-use hirl_mdp::{ActionId, BlockId, MdpError, OptionId, StateId};
+use hirl_mdp::{ActionId, BlockId, Choice, MdpError, OptionId, StateId};
 
 /// Everything that can go wrong when building options, partitions, abstract SMDPs and
 /// learners, or reading an options file.
@@ -167,5 +167,14 @@ pub(crate) fn as_parameter_error(e: MdpError) -> PartitionError {
             PartitionError::InvalidParameter { name, value, expected }
         }
         e => e.into(),
+    }
+}
+
+/// The number a choice carries, as the errors name it: the action's or the option's own
+/// index (not its slot among all choices).
+pub(crate) fn choice_number(c: Choice) -> usize {
+    match c {
+        Choice::Primitive(a) => a.index(),
+        Choice::Option(o) => o.index(),
     }
 }

@@ -2,7 +2,7 @@
 //! original states, for learning curves and value losses.
 
 use crate::dynamics::Dynamics;
-use crate::error::{PartitionError, Result, check_positive};
+use crate::error::{PartitionError, Result, check_positive, choice_number};
 use hirl_mdp::{Choice, MdpError, StateId};
 
 /// The result of [`evaluate_choices`].
@@ -130,10 +130,7 @@ pub fn choice_indices(dynamics: &Dynamics, policy: &[Option<Choice>]) -> Result<
         .map(|c| match *c {
             None => Ok(None),
             Some(c) => dynamics.index_of(c).map(Some).ok_or(PartitionError::UnknownChoice {
-                choice: match c {
-                    Choice::Primitive(a) => a.index(),
-                    Choice::Option(o) => o.index(),
-                },
+                choice: choice_number(c),
                 n_choices: dynamics.n_choices(),
             }),
         })

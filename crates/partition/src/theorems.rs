@@ -20,7 +20,7 @@
 
 use crate::abstraction::AbstractSmdp;
 use crate::dynamics::Dynamics;
-use crate::error::{PartitionError, Result, check_non_negative, check_range};
+use crate::error::{PartitionError, Result, check_non_negative, check_range, choice_number};
 use crate::graph::Backward;
 use hirl_mdp::{BlockId, Choice, MarkovOption, Mdp, MdpError, Partition, Policy, StateId, StateSet};
 use serde::Serialize;
@@ -228,11 +228,10 @@ pub fn theorem3<M: Mdp + ?Sized>(
                 Choice::Option(o) => options.get(o.index()).is_some_and(|opt| opt.can_start(s)),
             };
             if !ok {
-                let choice = match c {
-                    Choice::Primitive(a) => a.index(),
-                    Choice::Option(o) => o.index(),
-                };
-                return Err(PartitionError::UnavailableChoice { state: s, choice });
+                return Err(PartitionError::UnavailableChoice {
+                    state: s,
+                    choice: choice_number(c),
+                });
             }
             if let Choice::Option(o) = c {
                 used[o.index()] = true;

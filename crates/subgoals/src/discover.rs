@@ -269,30 +269,26 @@ impl SubgoalDiscovery {
             problem,
         };
         for (i, p) in paths.iter().enumerate() {
-            let Some(first) = p.first() else {
+            if p.is_empty() {
                 return Err(bad(i, 0, "the path is empty: it needs at least its start state".into()));
-            };
-            if first.index() >= n {
-                return Err(bad(
-                    i,
-                    0,
-                    format!("state {} is out of range: the model has {n} states", first.index()),
-                ));
             }
             let mut ended = false;
-            for (t, w) in p.windows(2).enumerate() {
-                let (from, to) = (w[0], w[1]);
+            for (t, &to) in p.iter().enumerate() {
                 if to.index() >= n {
                     return Err(bad(
                         i,
-                        t + 1,
+                        t,
                         format!("state {} is out of range: the model has {n} states", to.index()),
                     ));
                 }
+                if t == 0 {
+                    continue;
+                }
+                let from = p[t - 1];
                 if ended {
                     return Err(bad(
                         i,
-                        t + 1,
+                        t,
                         format!("the path goes on after it ended in state {}", from.index()),
                     ));
                 }
@@ -301,7 +297,7 @@ impl SubgoalDiscovery {
                     None => {
                         return Err(bad(
                             i,
-                            t + 1,
+                            t,
                             format!(
                                 "state {} -> {} is not a move the policy can make (probability 0, or a stay)",
                                 from.index(),
@@ -354,7 +350,7 @@ impl SubgoalDiscovery {
         let counts = self.counts_of(paths);
         let ratios = ratios_along_paths(&counts, paths, self.params.aggregate);
         let h = self.horizon();
-        let steps = paths.iter().map(|p| p.len().saturating_sub(1)).max().unwrap_or(0);
+        let steps = paths.iter().map(|p| p.len() - 1).max().unwrap_or(0);
         Subgoals {
             subgoals: threshold(&ratios, self.params.rho),
             ratios,

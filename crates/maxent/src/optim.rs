@@ -45,7 +45,8 @@ impl Stopping {
 pub struct FitStep {
     /// Update number, from 1.
     pub iteration: usize,
-    /// Log-likelihood at the weights tried.
+    /// The objective at the weights tried: the log-likelihood, less the prior's penalty
+    /// when [`crate::MaxEntParams::l2`] is above 0 ([`crate::Evaluation::objective`]).
     pub log_likelihood: f64,
     /// (Projected) gradient norm at the weights tried.
     pub grad_norm: f64,
@@ -172,14 +173,12 @@ impl GradientAscent {
             evaluations += 1;
             history.push(FitStep {
                 iteration: it,
-                log_likelihood: next_eval.log_likelihood,
+                log_likelihood: next_eval.objective,
                 grad_norm: next_eval.grad_norm,
                 step: self.step,
                 accepted: true,
             });
-            let small = self
-                .stopping
-                .small_change(eval.log_likelihood, next_eval.log_likelihood);
+            let small = self.stopping.small_change(eval.objective, next_eval.objective);
             theta = next;
             eval = next_eval;
             if small || eval.grad_norm <= self.stopping.gradient_tolerance {
@@ -308,16 +307,16 @@ impl ExponentiatedGradient {
             let trial_eval = evaluate_finite(problem, &trial)?;
             evaluations += 1;
             match trial_eval {
-                Some(te) if te.log_likelihood > eval.log_likelihood => {
+                Some(te) if te.objective > eval.objective => {
                     let trial_norm = projected_norm(&trial, &te.gradient);
                     history.push(FitStep {
                         iteration: it,
-                        log_likelihood: te.log_likelihood,
+                        log_likelihood: te.objective,
                         grad_norm: trial_norm,
                         step: lambda,
                         accepted: true,
                     });
-                    let small = self.stopping.small_change(eval.log_likelihood, te.log_likelihood);
+                    let small = self.stopping.small_change(eval.objective, te.objective);
                     theta = trial;
                     eval = te;
                     norm = trial_norm;
@@ -330,7 +329,7 @@ impl ExponentiatedGradient {
                 other => {
                     history.push(FitStep {
                         iteration: it,
-                        log_likelihood: other.as_ref().map_or(f64::NEG_INFINITY, |e| e.log_likelihood),
+                        log_likelihood: other.as_ref().map_or(f64::NEG_INFINITY, |e| e.objective),
                         grad_norm: other.as_ref().map_or(f64::NAN, |e| projected_norm(&trial, &e.gradient)),
                         step: lambda,
                         accepted: false,
@@ -465,7 +464,7 @@ impl Lbfgs {
                 let te = evaluate_finite(problem, &trial)?;
                 evaluations += 1;
                 match te {
-                    Some(te) if te.log_likelihood >= eval.log_likelihood + 1e-4 * step * slope => {
+                    Some(te) if te.objective >= eval.objective + 1e-4 * step * slope => {
                         accepted = Some((trial, te));
                         break;
                     }
@@ -475,7 +474,7 @@ impl Lbfgs {
             let Some((trial, te)) = accepted else {
                 history.push(FitStep {
                     iteration: it,
-                    log_likelihood: eval.log_likelihood,
+                    log_likelihood: eval.objective,
                     grad_norm: eval.grad_norm,
                     step,
                     accepted: false,
@@ -491,7 +490,7 @@ impl Lbfgs {
             };
             history.push(FitStep {
                 iteration: it,
-                log_likelihood: te.log_likelihood,
+                log_likelihood: te.objective,
                 grad_norm: te.grad_norm,
                 step,
                 accepted: true,
@@ -505,7 +504,7 @@ impl Lbfgs {
                     pairs.remove(0);
                 }
             }
-            let small = self.stopping.small_change(eval.log_likelihood, te.log_likelihood);
+            let small = self.stopping.small_change(eval.objective, te.objective);
             theta = trial;
             eval = te;
             if small {

@@ -108,11 +108,17 @@ pub struct MaxEntParams {
     /// steps to go equals the current one and only the increments are carried on. `0`
     /// asks for exact equality; a negative value turns the test off.
     pub stationarity_tolerance: f64,
+    /// Weight `λ ≥ 0` of a Gaussian prior on the weights: the objective the optimisers
+    /// maximise is `ℓ(θ) − (λ/2)‖θ‖²` (maximum a posteriori) and its gradient
+    /// `f̃ − E[f] − λθ`. `0` (the default) is plain maximum likelihood. A prior keeps the
+    /// weights finite where the likelihood has no maximum, as with one indicator feature
+    /// per state, whose weights at states the demonstrations avoid fall without bound.
+    pub l2: f64,
 }
 
 impl MaxEntParams {
     /// Horizon `horizon`, no discount, absorbing padding, features of decision steps only,
-    /// stationarity tolerance 1e-15.
+    /// stationarity tolerance 1e-15, no prior (`l2` 0).
     pub fn new(horizon: usize) -> Self {
         Self {
             horizon,
@@ -121,6 +127,7 @@ impl MaxEntParams {
             final_state: FinalState::Excluded,
             kernel: Kernel::Auto,
             stationarity_tolerance: 1e-15,
+            l2: 0.0,
         }
     }
 
@@ -158,6 +165,12 @@ impl MaxEntParams {
         self
     }
 
+    /// Sets the weight of the Gaussian prior, [`MaxEntParams::l2`].
+    pub fn l2(mut self, lambda: f64) -> Self {
+        self.l2 = lambda;
+        self
+    }
+
     /// Sets the stationarity tolerance (negative: off).
     pub fn stationarity_tolerance(mut self, tolerance: f64) -> Self {
         self.stationarity_tolerance = tolerance;
@@ -182,6 +195,13 @@ impl MaxEntParams {
                 name: "stationarity_tolerance",
                 value: self.stationarity_tolerance,
                 expected: "must be a number (negative turns the test off)",
+            });
+        }
+        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+            return Err(MaxEntError::InvalidParameter {
+                name: "l2",
+                value: self.l2,
+                expected: "must be finite and >= 0",
             });
         }
         if self.horizon > u32::MAX as usize {

@@ -81,7 +81,10 @@ pub struct Evaluation {
     /// Mean over demonstrations of the per-demonstration log-likelihood (see
     /// [`MaxEntProblem::evaluate`]).
     pub log_likelihood: f64,
-    /// Gradient: `empirical_features − expected_features`.
+    /// What the optimisers maximise: `log_likelihood − (λ/2)‖θ‖²` with `λ` =
+    /// [`MaxEntParams::l2`]; equal to `log_likelihood` without a prior.
+    pub objective: f64,
+    /// Gradient of the objective: `empirical_features − expected_features − λθ`.
     pub gradient: Vec<f64>,
     /// Euclidean norm of the gradient.
     pub grad_norm: f64,
@@ -880,13 +883,32 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         if !log_likelihood.is_finite() {
             return Err(MaxEntError::NonFiniteObjective { value: log_likelihood });
         }
-        let gradient: Vec<f64> = empirical.iter().zip(&expected).map(|(a, b)| a - b).collect();
+        let lambda = self.params.l2;
+        let (objective, gradient): (f64, Vec<f64>) = if lambda > 0.0 {
+            let penalty = 0.5 * lambda * theta.iter().map(|w| w * w).sum::<f64>();
+            let g = empirical
+                .iter()
+                .zip(&expected)
+                .zip(theta)
+                .map(|((a, b), w)| a - b - lambda * w)
+                .collect();
+            (log_likelihood - penalty, g)
+        } else {
+            (
+                log_likelihood,
+                empirical.iter().zip(&expected).map(|(a, b)| a - b).collect(),
+            )
+        };
+        if !objective.is_finite() {
+            return Err(MaxEntError::NonFiniteObjective { value: objective });
+        }
         if let Some((feature, &value)) = gradient.iter().enumerate().find(|(_, g)| !g.is_finite()) {
             return Err(MaxEntError::NonFiniteGradient { feature, value });
         }
         let grad_norm = norm(&gradient);
         Ok(Evaluation {
             log_likelihood,
+            objective,
             gradient,
             grad_norm,
             empirical_features: empirical,

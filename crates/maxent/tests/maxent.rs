@@ -827,3 +827,50 @@ fn the_gradient_norm_of_huge_features_is_finite() {
     assert!(e.gradient[0].abs() > 1e159 && e.gradient[0].is_finite());
     assert_eq!(e.grad_norm, e.gradient[0].abs());
 }
+
+#[test]
+fn a_gaussian_prior_keeps_indicator_weights_finite_where_the_likelihood_has_no_maximum() {
+    use hirl_maxent::{Lbfgs, Stopping};
+    use hirl_mdp::DeterministicMdp;
+    // corridor 0 - 1 - 2 (2 absorbing), actions left/right; every demonstration goes right,
+    // so with one indicator per live state the likelihood rises for ever as the weight of
+    // state 0 (where "left" leads back) falls
+    let next = [0, 1, 0, 2, 1, 2, 2, 2].map(StateId).to_vec();
+    let mdp = DeterministicMdp::new(2, next[..6].to_vec(), vec![0.0; 6], vec![false, false, true]).unwrap();
+    let phi = Features::state(3, 2, vec![1.0, 0.0, 0.0, 1.0, 0.0, 0.0]).unwrap();
+    let demos = vec![Demonstration::new(vec![StateId(0), StateId(1), StateId(2)]).unwrap()];
+    let lbfgs = Lbfgs {
+        stopping: Stopping {
+            max_iterations: 300,
+            gradient_tolerance: 1e-9,
+            ll_tolerance: 0.0,
+        },
+        ..Lbfgs::default()
+    };
+    let ml = MaxEntProblem::new(&mdp, &phi, &demos, &MaxEntParams::new(4)).unwrap();
+    let ml_fit = lbfgs.fit(&ml, &[0.0, 0.0]).unwrap();
+    let map = MaxEntProblem::new(&mdp, &phi, &demos, &MaxEntParams::new(4).l2(0.5)).unwrap();
+    let map_fit = lbfgs.fit(&map, &[0.0, 0.0]).unwrap();
+    assert!(map_fit.converged, "{map_fit:?}");
+    assert!(map_fit.grad_norm <= 1e-9);
+    // at the maximum a posteriori, the data gradient balances the prior: f̃ − E[f] = λθ
+    let e = &map_fit.evaluation;
+    for j in 0..2 {
+        let data = e.empirical_features[j] - e.expected_features[j];
+        assert!(
+            (data - 0.5 * map_fit.theta[j]).abs() < 1e-8,
+            "{j}: {data} vs {}",
+            map_fit.theta[j]
+        );
+    }
+    // without the prior the log-likelihood ends higher and the weights further apart
+    assert!(ml_fit.evaluation.log_likelihood > e.log_likelihood);
+    assert!(
+        (ml_fit.theta[1] - ml_fit.theta[0]).abs() > (map_fit.theta[1] - map_fit.theta[0]).abs(),
+        "{:?} vs {:?}",
+        ml_fit.theta,
+        map_fit.theta
+    );
+    assert!(MaxEntParams::new(4).l2(-1.0).check().is_err());
+    assert!(MaxEntParams::new(4).l2(f64::NAN).check().is_err());
+}

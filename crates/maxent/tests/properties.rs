@@ -114,27 +114,30 @@ proptest! {
     }
 
     #[test]
-    fn the_gradient_is_the_derivative_of_the_log_likelihood(
+    fn the_gradient_is_the_derivative_of_the_objective(
         n in 1..=6usize, a in 1..=3usize, k in 1..=3usize, horizon in 1..=5usize,
         deterministic: bool, state_action: bool, rewarded: bool, pad: bool,
-        gamma in 0.5..=1.0f64, seed: u64,
+        gamma in 0.5..=1.0f64, seed: u64, prior: bool,
     ) {
         let m = model(n, a, deterministic, seed);
         let phi = features(n, a, k, state_action, seed);
         let final_state = if rewarded && !state_action { FinalState::Rewarded } else { FinalState::Excluded };
         let lengths = if pad { Lengths::Pad } else { Lengths::PerDemonstration };
-        let params = MaxEntParams::new(horizon).discount(gamma).final_state(final_state).lengths(lengths);
+        let lambda = if prior { 0.7 } else { 0.0 };
+        let params = MaxEntParams::new(horizon).discount(gamma).final_state(final_state).lengths(lengths).l2(lambda);
         let ds = demos(&m, &phi, &weights(k, 1.0, seed + 7), &params, 4, seed);
         let problem = MaxEntProblem::new(&m, &phi, &ds, &params).unwrap();
         let theta = weights(k, 2.0, seed + 3);
         let e = problem.evaluate(&theta).unwrap();
+        let penalty = 0.5 * lambda * theta.iter().map(|w| w * w).sum::<f64>();
+        prop_assert!((e.objective - (e.log_likelihood - penalty)).abs() <= 1e-12 * (1.0 + e.objective.abs()));
         let h = 1e-5;
         for j in 0..k {
             let (mut up, mut down) = (theta.clone(), theta.clone());
             up[j] += h;
             down[j] -= h;
-            let fd = (problem.evaluate(&up).unwrap().log_likelihood
-                - problem.evaluate(&down).unwrap().log_likelihood) / (2.0 * h);
+            let fd = (problem.evaluate(&up).unwrap().objective
+                - problem.evaluate(&down).unwrap().objective) / (2.0 * h);
             prop_assert!((fd - e.gradient[j]).abs() < 1e-6 * (1.0 + e.gradient[j].abs()),
                 "feature {}: finite difference {} vs gradient {}", j, fd, e.gradient[j]);
         }

@@ -58,7 +58,8 @@ pub mod vocab;
 
 pub use error::SceneError;
 pub use extract::{
-    BranchSegment, Event, EventKind, ExtractParams, Sequences, Span, WalkingPath, extract, world_states_from_events,
+    BranchSegment, Event, EventKind, ExtractParams, Sequences, Span, WalkingPath, extract, h1_sequence,
+    world_states_from_events,
 };
 pub use features::{Attribute, FeatureMaps, Raster};
 pub use geometry::{Point, Point3};

@@ -7,6 +7,7 @@
 mod four_rooms;
 mod maxent_recovery;
 mod nav;
+mod planner;
 mod scene;
 mod subgoal_common;
 mod three_rooms;
@@ -100,6 +101,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "nav",
         about: "H3: MaxEnt IRL cost map from walking paths, leave-one-out NLL and Hausdorff distance vs baselines",
         run: nav::run,
+    },
+    Experiment {
+        name: "planner",
+        about: "H1: the macro planner learned by MaxEnt IRL from H1 sequences, leave-one-out per task",
+        run: planner::run,
     },
 ];
 

@@ -1,0 +1,380 @@
+//! Learning a branch's reward with MaxEnt IRL, its policy, and running it: [`learn`],
+//! [`LearnedBranch`], [`Run`].
+//!
+//! The reward is `r(s, a) = θᵀφ(s, a)` over one of the [`FeatureSet`]s, learned from the
+//! branch's demonstrated paths by hirl-maxent (maximum causal entropy, finite horizon, no
+//! discount, `done` releases; L-BFGS from `θ = 0`). The policy of the learned model is its
+//! most probable action in every state: the soft-optimal policy with the whole horizon to
+//! go, which is where a branch that has just been handed control stands, its ties (within
+//! 1e-9 in probability) broken by the lowest action id. The same policy is used at every
+//! step of a run, so a run that comes back to a state it has visited would go round for
+//! ever: it stops there and is reported [`RunEnd::Blocked`].
+
+use crate::error::{BranchError, Result};
+use crate::features::FeatureSet;
+use crate::model::BranchModel;
+use crate::paths::BranchPath;
+use hirl_maxent::{Demonstration, Lbfgs, MaxEntParams, MaxEntProblem, SoftPolicy, Stopping};
+use hirl_mdp::{ActionId, StateId};
+use hirl_scene::{BranchAction, BranchState, MacroAction};
+use serde::Serialize;
+
+/// Probabilities within this of the best count as a tie.
+const TIE: f64 = 1e-9;
+
+/// Parameters of learning and running a branch. Checked by [`LearnParams::check`] before
+/// any work.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LearnParams {
+    /// Horizon of the MaxEnt model (raised to the longest demonstration when shorter).
+    pub horizon: usize,
+    /// L-BFGS updates at most.
+    pub max_iterations: usize,
+    /// L-BFGS stops when the gradient norm is at most this.
+    pub gradient_tolerance: f64,
+    /// Steps of a run at most (a run without repeats can take at most one step per state,
+    /// so this only matters below the number of states).
+    pub max_run_steps: usize,
+}
+
+impl Default for LearnParams {
+    /// Horizon 30, 200 updates, gradient norm 1e-6, 200 run steps.
+    fn default() -> Self {
+        LearnParams {
+            horizon: 30,
+            max_iterations: 200,
+            gradient_tolerance: 1e-6,
+            max_run_steps: 200,
+        }
+    }
+}
+
+impl LearnParams {
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// [`BranchError::InvalidParameter`] naming the parameter.
+    pub fn check(&self) -> Result<()> {
+        let bad = |name, value: f64, expected| BranchError::InvalidParameter { name, value, expected };
+        if self.horizon == 0 {
+            return Err(bad("horizon", 0.0, "must be at least 1"));
+        }
+        if self.max_iterations == 0 {
+            return Err(bad("max_iterations", 0.0, "must be at least 1"));
+        }
+        if !(self.gradient_tolerance.is_finite() && self.gradient_tolerance >= 0.0) {
+            return Err(bad(
+                "gradient_tolerance",
+                self.gradient_tolerance,
+                "must be finite and >= 0",
+            ));
+        }
+        if self.max_run_steps == 0 {
+            return Err(bad("max_run_steps", 0.0, "must be at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum RunEnd {
+    /// A release onto a destination ended the branch.
+    Finished,
+    /// The policy led back to a state it had visited: it would loop for ever. The run's
+    /// last state is the repeated one, first visited at step `loop_start`.
+    Blocked {
+        /// Index in the run's states of the first visit of the repeated state.
+        loop_start: usize,
+    },
+    /// The step cap was reached.
+    StepCap,
+}
+
+/// A run of a learned branch from a start state.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Run {
+    /// The states visited, the start first.
+    pub states: Vec<BranchState>,
+    /// The actions taken (one fewer than states).
+    pub actions: Vec<BranchAction>,
+    /// How it ended.
+    pub end: RunEnd,
+}
+
+impl Run {
+    /// Whether the branch ended with a release.
+    pub fn finished(&self) -> bool {
+        self.end == RunEnd::Finished
+    }
+}
+
+/// A learned branch: its weights and the deterministic policy they give.
+#[derive(Debug, Clone)]
+pub struct LearnedBranch {
+    model: BranchModel,
+    feature_set: &'static str,
+    theta: Vec<f64>,
+    converged: bool,
+    iterations: usize,
+    log_likelihood: Option<f64>,
+    horizon: usize,
+    policy: Vec<BranchAction>,
+}
+
+impl LearnedBranch {
+    /// The branch of weights `theta` over `features`, with the policy of the soft-optimal
+    /// model of horizon `params.horizon` (for a known reward, or weights from elsewhere).
+    ///
+    /// # Errors
+    /// Invalid parameters; weights of the wrong length or not finite
+    /// ([`BranchError::MaxEnt`]).
+    ///
+    /// # Complexity
+    /// O(T · S · A · K) for the reward and the backward pass.
+    pub fn from_weights(
+        branch: MacroAction,
+        features: &FeatureSet,
+        theta: &[f64],
+        params: &LearnParams,
+    ) -> Result<LearnedBranch> {
+        params.check()?;
+        let model = BranchModel::new(branch)?;
+        let phi = features.features(&model)?;
+        Self::with_policy(model, features, &phi, theta.to_vec(), params.horizon, None)
+    }
+
+    fn with_policy(
+        model: BranchModel,
+        features: &FeatureSet,
+        phi: &hirl_maxent::Features,
+        theta: Vec<f64>,
+        horizon: usize,
+        fit: Option<(bool, usize, f64)>,
+    ) -> Result<LearnedBranch> {
+        let soft = SoftPolicy::new(model.mdp(), phi, &theta, &MaxEntParams::new(horizon), None)?;
+        let first = soft.steps_to_go(horizon);
+        let policy = model
+            .states()
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let mut best: Option<(BranchAction, f64)> = None;
+                for a in model.actions(s) {
+                    let p = first.prob(StateId::new(i), ActionId::new(a.index()));
+                    if best.is_none_or(|(_, b)| p > b + TIE) {
+                        best = Some((a, p));
+                    }
+                }
+                match best {
+                    Some((a, _)) => a,
+                    None => unreachable!("every branch state can move to another zone"),
+                }
+            })
+            .collect();
+        let (converged, iterations, log_likelihood) = match fit {
+            Some((c, i, ll)) => (c, i, Some(ll)),
+            None => (false, 0, None),
+        };
+        Ok(LearnedBranch {
+            model,
+            feature_set: features.name(),
+            theta,
+            converged,
+            iterations,
+            log_likelihood,
+            horizon,
+            policy,
+        })
+    }
+
+    /// The branch.
+    pub fn branch(&self) -> MacroAction {
+        self.model.branch()
+    }
+
+    /// Its model.
+    pub fn model(&self) -> &BranchModel {
+        &self.model
+    }
+
+    /// The name of the feature set ([`FeatureSet::name`]).
+    pub fn feature_set(&self) -> &'static str {
+        self.feature_set
+    }
+
+    /// The weights `θ`.
+    pub fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    /// Whether L-BFGS met its stopping rule (false for [`LearnedBranch::from_weights`]).
+    pub fn converged(&self) -> bool {
+        self.converged
+    }
+
+    /// L-BFGS updates taken.
+    pub fn iterations(&self) -> usize {
+        self.iterations
+    }
+
+    /// Mean causal log-likelihood of the training paths at `θ` (`None` for
+    /// [`LearnedBranch::from_weights`]).
+    pub fn log_likelihood(&self) -> Option<f64> {
+        self.log_likelihood
+    }
+
+    /// The horizon of the model the policy comes from.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+
+    /// The policy's action in every state, by state id.
+    pub fn policy(&self) -> &[BranchAction] {
+        &self.policy
+    }
+
+    /// The policy's action in `state`.
+    ///
+    /// # Errors
+    /// [`BranchError::WrongKind`] for a state of another kind.
+    pub fn action(&self, state: &BranchState) -> Result<BranchAction> {
+        Ok(self.policy[self.model.id(state)?.index()])
+    }
+
+    /// Runs the policy from `start` until a release ends the branch, a state comes back
+    /// ([`RunEnd::Blocked`]) or `max_steps` steps were taken ([`RunEnd::StepCap`]).
+    ///
+    /// # Errors
+    /// [`BranchError::WrongKind`] for a start of another kind.
+    ///
+    /// # Complexity
+    /// O(min(S, max_steps)).
+    pub fn run(&self, start: &BranchState, max_steps: usize) -> Result<Run> {
+        let mut first_visit = vec![usize::MAX; self.model.n_states()];
+        let mut s = *start;
+        first_visit[self.model.id(&s)?.index()] = 0;
+        let (mut states, mut actions) = (vec![s], Vec::new());
+        loop {
+            if actions.len() >= max_steps {
+                return Ok(Run {
+                    states,
+                    actions,
+                    end: RunEnd::StepCap,
+                });
+            }
+            let a = self.policy[s.to_id().index()];
+            let step = match self.model.step(&s, a) {
+                Some(step) => step,
+                None => unreachable!("the policy picks available actions"),
+            };
+            s = step.next;
+            states.push(s);
+            actions.push(a);
+            if step.done {
+                return Ok(Run {
+                    states,
+                    actions,
+                    end: RunEnd::Finished,
+                });
+            }
+            let seen = &mut first_visit[s.to_id().index()];
+            if *seen != usize::MAX {
+                return Ok(Run {
+                    states,
+                    actions,
+                    end: RunEnd::Blocked { loop_start: *seen },
+                });
+            }
+            *seen = states.len() - 1;
+        }
+    }
+}
+
+/// Learns the reward of `branch` over `features` from demonstrated `paths`.
+///
+/// # Arguments
+/// - `branch`: the macro action; every path must be one of its.
+/// - `features`: the feature set.
+/// - `paths`: at least one demonstrated path. Their order does not matter: they are put in
+///   the order of their contents before learning, so any permutation gives the same bits.
+/// - `params`: horizon, optimiser budget.
+///
+/// # Returns
+/// The weights, the L-BFGS outcome and the greedy policy (see the [module
+/// documentation](self)).
+///
+/// # Errors
+/// Invalid parameters; [`BranchError::NoSegments`]; [`BranchError::WrongBranch`] for a
+/// path of another branch; errors of hirl-maxent.
+///
+/// # Complexity
+/// O(iterations · T · S · A · K), S ≤ 100, A = 6, K = 5 or S.
+///
+/// # Example
+/// ```
+/// use hirl_branches::{BranchPath, FeatureSet, LearnParams, PathOptions, learn};
+/// use hirl_scene::{BranchAction, BranchState, MacroAction, ObjectKind, Scene, Zone};
+///
+/// let h21 = MacroAction::CupTableToShelves;
+/// // three runs that each take a cup from the table to the small shelf
+/// let mut paths = Vec::new();
+/// for zone in [Zone::BigShelf, Zone::SmallShelf, Zone::Away] {
+///     let mut s = BranchState::new(ObjectKind::Cup, 3, 0, 1, zone, false)?;
+///     let mut states = vec![s];
+///     for a in [BranchAction::MoveTo(Zone::Table), BranchAction::Grasp,
+///               BranchAction::MoveTo(Zone::SmallShelf), BranchAction::Release] {
+///         s = s.apply(h21, a).unwrap();
+///         states.push(s);
+///     }
+///     paths.push(BranchPath::new(h21, &states, PathOptions::default())?);
+/// }
+/// let features = FeatureSet::euclidean(&Scene::lab())?;
+/// let learned = learn(h21, &features, &paths, &LearnParams::default())?;
+/// // from the big shelf with a cup on the table, it walks the way it was shown
+/// let start = BranchState::new(ObjectKind::Cup, 2, 1, 1, Zone::BigShelf, false)?;
+/// let run = learned.run(&start, 20)?;
+/// assert!(run.finished());
+/// assert_eq!(run.actions, paths[0].actions());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn learn(
+    branch: MacroAction,
+    features: &FeatureSet,
+    paths: &[BranchPath],
+    params: &LearnParams,
+) -> Result<LearnedBranch> {
+    params.check()?;
+    if paths.is_empty() {
+        return Err(BranchError::NoSegments { branch });
+    }
+    if let Some((segment, p)) = paths.iter().enumerate().find(|(_, p)| p.branch() != branch) {
+        return Err(BranchError::WrongBranch {
+            branch,
+            segment,
+            found: p.branch(),
+        });
+    }
+    let model = BranchModel::new(branch)?;
+    let mut ordered: Vec<&BranchPath> = paths.iter().collect();
+    ordered.sort_by_cached_key(|p| p.sort_key());
+    let demos = ordered
+        .iter()
+        .map(|p| p.demonstration(&model))
+        .collect::<Result<Vec<Demonstration>>>()?;
+    let horizon = params.horizon.max(ordered.iter().map(|p| p.steps()).max().unwrap_or(0));
+    let phi = features.features(&model)?;
+    let maxent = MaxEntParams::new(horizon);
+    let problem = MaxEntProblem::new(model.mdp(), &phi, &demos, &maxent)?;
+    let optimiser = Lbfgs {
+        stopping: Stopping {
+            max_iterations: params.max_iterations,
+            gradient_tolerance: params.gradient_tolerance,
+            ..Stopping::default()
+        },
+        ..Lbfgs::default()
+    };
+    let fit = optimiser.fit(&problem, &vec![0.0; phi.n_features()])?;
+    let summary = (fit.converged, fit.iterations, fit.evaluation.log_likelihood);
+    LearnedBranch::with_policy(model, features, &phi, fit.theta, horizon, Some(summary))
+}

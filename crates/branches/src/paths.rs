@@ -18,8 +18,9 @@ use hirl_scene::{BranchAction, BranchSegment, BranchState, MacroAction, Zone};
 use serde::Serialize;
 use std::collections::VecDeque;
 
-/// How segments are turned into paths.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How segments are turned into paths. The default bridges no gaps and drops passes
+/// through the away zone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PathOptions {
     /// Bridge two consecutive states that no single action links by the shortest action
     /// sequence between them (see the [module documentation](self)); otherwise such a
@@ -28,8 +29,23 @@ pub struct PathOptions {
     /// Drop a pass through the away zone: `x → away → y` with nothing grasped or released
     /// on the way becomes `x → y` (or nothing, when `y = x`). The zone circles of the lab
     /// do not touch, so almost every walk between two of them is seen to cross the away
-    /// zone for a moment; thesis table 4.4 shows the moves direct.
+    /// zone for a moment; thesis table 4.4 shows the moves direct ("person moves near
+    /// table from small shelf"), and H3 plans every move between two way points, so a
+    /// learned detour through away would send the person to the away way point and back.
+    /// Passes that end where they began, and an away state that starts or ends the
+    /// segment, are kept or dropped as described; a stay away during which something is
+    /// grasped or released is kept.
     pub skip_away_transits: bool,
+}
+
+impl Default for PathOptions {
+    /// `bridge_gaps: false`, `skip_away_transits: true`.
+    fn default() -> Self {
+        PathOptions {
+            bridge_gaps: false,
+            skip_away_transits: true,
+        }
+    }
 }
 
 /// A demonstrated run of one branch: states `s_0 … s_n` and the actions `a_0 … a_{n−1}`
@@ -339,12 +355,13 @@ mod tests {
             cup(2, 0, 1, Zone::BigShelf, true),
             cup(2, 1, 1, Zone::BigShelf, false),
         ];
-        let keep = BranchPath::new(H21, &seq, PathOptions::default()).unwrap();
-        assert_eq!(keep.steps(), 6);
-        let skip = PathOptions {
-            skip_away_transits: true,
+        let keep_away = PathOptions {
+            skip_away_transits: false,
             ..PathOptions::default()
         };
+        let keep = BranchPath::new(H21, &seq, keep_away).unwrap();
+        assert_eq!(keep.steps(), 6);
+        let skip = PathOptions::default();
         let p = BranchPath::new(H21, &seq, skip).unwrap();
         assert_eq!(
             p.actions(),

@@ -1,0 +1,104 @@
+//! The branches learned from synthetic demonstrations read back through hirl-scene: twelve
+//! recordings (task 1 from the thesis's three example initial states and five random
+//! ones, then two each of "clear table" and "place all cups on big shelf", so that the
+//! branches that take objects off the table have segments too). With distance features
+//! most held-out segments are reproduced and every state that can finish does; the
+//! indicator baseline, which knows nothing of states it was not shown, reproduces fewer and
+//! gets blocked in many states; and the whole evaluation gives the same report twice.
+
+use hirl_branches::{BranchPath, BranchReport, FeatureSet, LearnParams, PathOptions, cross_validate};
+use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
+use hirl_scene::{BranchSegment, ExtractParams, MacroAction, ReadParams, Recording, Scene, Task, WorldState, extract};
+
+fn segments(scene: &Scene) -> Vec<BranchSegment> {
+    let thesis = [
+        "2,2,2,2,1,1,1,1,1,1,2",
+        "2,1,1,2,1,1,1,1,0,1,1",
+        "0,0,0,0,1,1,1,1,1,0,1",
+    ];
+    let mut plan: Vec<(Task, WorldState, u64)> = Vec::new();
+    for (seed, text) in thesis.iter().enumerate() {
+        plan.push((Task::TableForOne, text.parse().unwrap(), seed as u64));
+    }
+    for seed in 3..8 {
+        plan.push((
+            Task::TableForOne,
+            random_initial(scene, Task::TableForOne, &mut rng(seed, 9)),
+            seed,
+        ));
+    }
+    for (task, seeds) in [(Task::ClearTable, 8..10), (Task::CupsToBigShelf, 10..12)] {
+        for seed in seeds {
+            plan.push((task, random_initial(scene, task, &mut rng(seed, 9)), seed));
+        }
+    }
+    let mut out = Vec::new();
+    for (task, initial, seed) in plan {
+        let demo = demonstrate(scene, task, initial, seed).unwrap();
+        let csv = demo
+            .motive_csv(scene, &RecordingStyle::plain(scene, "t"), &NoiseParams::default())
+            .unwrap();
+        let recording = Recording::parse(scene, csv.as_bytes(), &ReadParams::default()).unwrap();
+        out.extend(extract(scene, &recording, &ExtractParams::default()).unwrap().segments);
+    }
+    out
+}
+
+fn pooled(reports: &[BranchReport], set: &str) -> (f64, f64) {
+    let of: Vec<&BranchReport> = reports.iter().filter(|r| r.feature_set == set).collect();
+    let folds: usize = of.iter().map(|r| r.folds.len()).sum();
+    let reproduced: usize = of.iter().map(|r| r.folds.iter().filter(|f| f.reproduced).count()).sum();
+    let steps: usize = of.iter().map(|r| r.folds.iter().map(|f| f.steps).sum::<usize>()).sum();
+    let matching: usize = of
+        .iter()
+        .map(|r| r.folds.iter().map(|f| f.matching_decisions).sum::<usize>())
+        .sum();
+    (reproduced as f64 / folds as f64, matching as f64 / steps as f64)
+}
+
+#[test]
+fn learned_branches_reproduce_most_held_out_segments() {
+    let scene = Scene::lab();
+    let segments = segments(&scene);
+    let options = PathOptions::default();
+    let mut branches = 0;
+    for m in MacroAction::ALL {
+        let paths = BranchPath::from_segments(m, &segments, options).unwrap();
+        branches += usize::from(paths.len() >= 2);
+    }
+    assert!(branches >= 4, "only {branches} branches with two segments or more");
+
+    let sets = [FeatureSet::Indicators, FeatureSet::euclidean(&scene).unwrap()];
+    let params = LearnParams::default();
+    let reports = cross_validate(&segments, &sets, options, &params).unwrap();
+    assert_eq!(reports.len(), 2 * branches);
+
+    let (reproduced, decisions) = pooled(&reports, "euclidean");
+    assert!(
+        reproduced >= 0.6,
+        "euclidean: {reproduced} of held-out segments reproduced"
+    );
+    assert!(
+        decisions >= 0.85,
+        "euclidean: {decisions} of held-out decisions matched"
+    );
+    for r in reports.iter().filter(|r| r.feature_set == "euclidean") {
+        assert_eq!(r.coverage.finished, r.coverage.can_finish, "{}", r.branch_name);
+        assert_eq!(r.coverage.step_cap, 0);
+    }
+    // on this data (0.74 against 0.44 when written) the distances beat the baseline, as
+    // in the thesis's figure 5.1
+    let (baseline, _) = pooled(&reports, "none");
+    assert!(reproduced > baseline, "euclidean {reproduced}, none {baseline}");
+    // the baseline is blocked in states it was never shown
+    let blocked_baseline: usize = reports
+        .iter()
+        .filter(|r| r.feature_set == "none")
+        .map(|r| r.coverage.can_finish - r.coverage.finished)
+        .sum();
+    assert!(blocked_baseline > 0);
+
+    // the same input gives the same report
+    let again = cross_validate(&segments, &sets, options, &params).unwrap();
+    assert_eq!(reports, again);
+}

@@ -27,6 +27,10 @@ const TIE: f64 = 1e-9;
 #[derive(Debug, Clone, PartialEq)]
 pub struct LearnParams {
     /// Horizon of the MaxEnt model (raised to the longest demonstration when shorter).
+    /// The policy is the one with the whole horizon to go, used at every step of a run; it
+    /// is the stationary policy of the learned reward only when the horizon is well above
+    /// the length of the branch's runs (the default, 30, is four to five times the length
+    /// of a demonstrated segment), so keep it so.
     pub horizon: usize,
     /// L-BFGS updates at most.
     pub max_iterations: usize,
@@ -377,4 +381,104 @@ pub fn learn(
     let fit = optimiser.fit(&problem, &vec![0.0; phi.n_features()])?;
     let summary = (fit.converged, fit.iterations, fit.evaluation.log_likelihood);
     LearnedBranch::with_policy(model, features, &phi, fit.theta, horizon, Some(summary))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::paths::PathOptions;
+    use hirl_scene::{ObjectKind, Zone};
+
+    fn h24_path() -> BranchPath {
+        let m = MacroAction::CupShelvesToTable;
+        let mut s = BranchState::new(ObjectKind::Cup, 0, 4, 0, Zone::Table, false).unwrap();
+        let mut states = vec![s];
+        for a in [
+            BranchAction::MoveTo(Zone::BigShelf),
+            BranchAction::Grasp,
+            BranchAction::MoveTo(Zone::Table),
+            BranchAction::Release,
+        ] {
+            s = s.apply(m, a).unwrap();
+            states.push(s);
+        }
+        BranchPath::new(m, &states, PathOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn bad_input_is_an_error_naming_it() {
+        let m = MacroAction::CupShelvesToTable;
+        let p = LearnParams::default();
+        let e = learn(m, &FeatureSet::Indicators, &[], &p).unwrap_err();
+        assert!(matches!(e, BranchError::NoSegments { branch } if branch == m), "{e}");
+        let e = learn(
+            MacroAction::CupTableToShelves,
+            &FeatureSet::Indicators,
+            &[h24_path()],
+            &p,
+        )
+        .unwrap_err();
+        assert!(matches!(e, BranchError::WrongBranch { segment: 0, .. }), "{e}");
+        for bad in [
+            LearnParams {
+                horizon: 0,
+                ..p.clone()
+            },
+            LearnParams {
+                max_iterations: 0,
+                ..p.clone()
+            },
+            LearnParams {
+                gradient_tolerance: f64::NAN,
+                ..p.clone()
+            },
+            LearnParams {
+                max_run_steps: 0,
+                ..p.clone()
+            },
+        ] {
+            assert!(matches!(bad.check(), Err(BranchError::InvalidParameter { .. })));
+        }
+        let e = LearnedBranch::from_weights(m, &FeatureSet::Indicators, &[1.0; 3], &p).unwrap_err();
+        assert!(matches!(e, BranchError::MaxEnt(_)), "{e}");
+        let learned = learn(m, &FeatureSet::Indicators, &[h24_path()], &p).unwrap();
+        let plate = BranchState::new(ObjectKind::Plate, 4, 0, 0, Zone::Table, false).unwrap();
+        assert!(matches!(learned.run(&plate, 10), Err(BranchError::WrongKind { .. })));
+        assert!(matches!(learned.action(&plate), Err(BranchError::WrongKind { .. })));
+    }
+
+    #[test]
+    fn a_horizon_shorter_than_a_path_is_raised_to_it() {
+        let p = LearnParams {
+            horizon: 2,
+            ..LearnParams::default()
+        };
+        let learned = learn(
+            MacroAction::CupShelvesToTable,
+            &FeatureSet::Indicators,
+            &[h24_path()],
+            &p,
+        )
+        .unwrap();
+        assert_eq!(learned.horizon(), 4);
+        assert!(learned.log_likelihood().is_some_and(f64::is_finite));
+    }
+
+    #[test]
+    fn runs_report_loops_and_the_step_cap() {
+        // weights that make every step pay and a release cost: the policy never releases
+        let m = MacroAction::CupShelvesToTable;
+        let set = FeatureSet::euclidean(&hirl_scene::Scene::lab()).unwrap();
+        let learned =
+            LearnedBranch::from_weights(m, &set, &[1.0, 1.0, 1.0, -50.0, -50.0], &LearnParams::default()).unwrap();
+        let start = h24_path().start();
+        let run = learned.run(&start, 100).unwrap();
+        let RunEnd::Blocked { loop_start } = run.end else {
+            panic!("{run:?}")
+        };
+        assert_eq!(run.states[loop_start], *run.states.last().unwrap());
+        assert!(run.actions.iter().all(|a| matches!(a, BranchAction::MoveTo(_))));
+        let capped = learned.run(&start, 1).unwrap();
+        assert_eq!((capped.end, capped.actions.len()), (RunEnd::StepCap, 1));
+    }
 }

@@ -100,5 +100,8 @@ fn learned_branches_reproduce_most_held_out_segments() {
 
     // the same input gives the same report
     let again = cross_validate(&segments, &sets, options, &params).unwrap();
-    assert_eq!(reports, again);
+    assert_eq!(
+        serde_json::to_string(&reports).unwrap(),
+        serde_json::to_string(&again).unwrap()
+    );
 }

@@ -4,9 +4,12 @@
 //! branches that take objects off the table have segments too). With distance features
 //! most held-out segments are reproduced and every state that can finish does; the
 //! indicator baseline, which knows nothing of states it was not shown, reproduces fewer and
-//! gets blocked in many states; and the whole evaluation gives the same report twice.
+//! gets blocked in many states; the default horizon gives the stationary policy; and the
+//! whole evaluation gives the same report twice.
 
-use hirl_branches::{BranchPath, BranchReport, FeatureSet, LearnParams, PathOptions, cross_validate};
+use hirl_branches::{
+    BranchPath, BranchReport, FeatureSet, LearnParams, LearnedBranch, PathOptions, cross_validate, learn,
+};
 use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
 use hirl_scene::{BranchSegment, ExtractParams, MacroAction, ReadParams, Recording, Scene, Task, WorldState, extract};
 
@@ -97,6 +100,22 @@ fn learned_branches_reproduce_most_held_out_segments() {
         .map(|r| r.coverage.can_finish - r.coverage.finished)
         .sum();
     assert!(blocked_baseline > 0);
+
+    // the policy with the default horizon to go is already the stationary one
+    let euclidean = &sets[1];
+    for m in MacroAction::ALL {
+        let paths = BranchPath::from_segments(m, &segments, options).unwrap();
+        if paths.is_empty() {
+            continue;
+        }
+        let learned = learn(m, euclidean, &paths, &params).unwrap();
+        let longer = LearnParams {
+            horizon: 4 * params.horizon,
+            ..params.clone()
+        };
+        let far = LearnedBranch::from_weights(m, euclidean, learned.theta(), &longer).unwrap();
+        assert_eq!(learned.policy(), far.policy(), "{m}");
+    }
 
     // the same input gives the same report
     let again = cross_validate(&segments, &sets, options, &params).unwrap();

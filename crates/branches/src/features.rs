@@ -24,7 +24,7 @@
 //!   supplied by the caller (H3's way-point matrix, Dijkstra over the learned cost map).
 //!
 //! The **Away** zone has no rigid object and so no distance of its own, but it has a way
-//! point (the lab's is in the free corner between the big and the small shelf), and the
+//! point (the lab's is at (0.9 m, 0.9 m), in the free bottom-left corner of the room), and the
 //! person is put there when away: its row of distances is measured from that way point like
 //! every other row. So an away state is as far from each rigid object as that point is,
 //! which is the only position the rest of the hierarchy ever gives the person when away. No

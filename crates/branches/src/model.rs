@@ -1,7 +1,7 @@
 //! [`BranchModel`]: the deterministic MDP of one H2 branch.
 
 use crate::error::{BranchError, Result};
-use hirl_mdp::{ActionId, FiniteMdp, StateId};
+use hirl_mdp::{FiniteMdp, StateId};
 use hirl_scene::{BranchAction, BranchState, MacroAction, ObjectKind};
 
 /// What one action does in one state of a branch.
@@ -153,11 +153,6 @@ impl BranchModel {
             .into_iter()
             .filter(|&a| state.apply(self.branch, a).is_some())
             .collect()
-    }
-
-    /// The action id of `action` (its index in [`BranchAction::ALL`]).
-    pub fn action_id(action: BranchAction) -> ActionId {
-        action.action_id()
     }
 
     /// Every state a release can leave behind, in id order: the branch's terminal states.

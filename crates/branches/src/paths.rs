@@ -32,9 +32,9 @@ pub struct PathOptions {
     /// zone for a moment; thesis table 4.4 shows the moves direct ("person moves near
     /// table from small shelf"), and H3 plans every move between two way points, so a
     /// learned detour through away would send the person to the away way point and back.
-    /// Passes that end where they began, and an away state that starts or ends the
-    /// segment, are kept or dropped as described; a stay away during which something is
-    /// grasped or released is kept.
+    /// A pass that ends in the zone it began in (`x → away → x`) is dropped whole; an away
+    /// state that starts or ends the segment, and a stay away during which something is
+    /// grasped or released, are kept.
     pub skip_away_transits: bool,
 }
 

@@ -1,0 +1,76 @@
+//! [`HierarchyError`]: everything that can go wrong in hirl-hierarchy.
+
+use hirl_branches::BranchError;
+use hirl_nav::NavError;
+use hirl_planner::PlannerError;
+use hirl_scene::{MacroAction, SceneError, WorldState};
+
+/// Everything that can go wrong in hirl-hierarchy. The level errors pass through
+/// unchanged; the variants of this crate carry the recording, macro action or state at
+/// fault.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum HierarchyError {
+    /// An error of H1.
+    #[error("H1: {0}")]
+    Planner(#[from] PlannerError),
+    /// An error of H2.
+    #[error("H2: {0}")]
+    Branch(#[from] BranchError),
+    /// An error of H3.
+    #[error("H3: {0}")]
+    Nav(#[from] NavError),
+    /// An error of the scene vocabulary.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// A parameter out of its range.
+    #[error("parameter {name} = {value}: {expected}")]
+    InvalidParameter {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// No recordings to train on.
+    #[error("no recordings to train on")]
+    NoRecordings,
+    /// Leave-one-out needs at least two recordings.
+    #[error("leave-one-out needs at least 2 recordings, found {found}")]
+    TooFewRecordings {
+        /// The number given.
+        found: usize,
+    },
+    /// A recording whose H1 sequence is not a plan to the task's goal.
+    #[error("recording {recording}: {source}")]
+    Recording {
+        /// Index of the recording.
+        recording: usize,
+        /// What is wrong with it.
+        #[source]
+        source: Box<HierarchyError>,
+    },
+    /// A run started from a state with an object in the hand (H1 decides only between
+    /// macro actions).
+    #[error("the initial state {state} has an object in the hand: H1 starts with nothing held")]
+    StartsHolding {
+        /// The state.
+        state: WorldState,
+    },
+    /// A branch picked an object that is not where the branch state says it is (a broken
+    /// invariant between the world state and the branch state; reported rather than
+    /// panicking).
+    #[error("branch {macro_action}: no {what} in world state {state}")]
+    Inconsistent {
+        /// The branch.
+        macro_action: MacroAction,
+        /// What was looked for.
+        what: &'static str,
+        /// The world state.
+        state: WorldState,
+    },
+}
+
+/// The result type of hirl-hierarchy.
+pub type Result<T, E = HierarchyError> = std::result::Result<T, E>;

@@ -1,0 +1,207 @@
+//! The whole model on synthetic recordings: runs hand control down and up consistently,
+//! comparisons and leave-one-out count what they say, bad input is refused.
+
+use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
+use hirl_hierarchy::{
+    EpisodeEnd, Hierarchy, HierarchyError, HierarchyParams, TrainingSet, leave_one_out, walk_length_m,
+};
+use hirl_nav::{FeatureSet, NavMdp, NavModel, Terrain, Training};
+use hirl_scene::{
+    BranchAction, BranchState, ExtractParams, H1State, Location, ReadParams, Recording, Scene, Sequences, Task,
+    WorldState, extract,
+};
+
+fn recordings(task: Task, seeds: std::ops::Range<u64>) -> Vec<Sequences> {
+    let scene = Scene::lab();
+    seeds
+        .map(|seed| {
+            let initial = random_initial(&scene, task, &mut rng(seed, 9));
+            let demo = demonstrate(&scene, task, initial, seed).unwrap();
+            let csv = demo
+                .motive_csv(&scene, &RecordingStyle::plain(&scene, "take"), &NoiseParams::default())
+                .unwrap();
+            let recording = Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).unwrap();
+            extract(&scene, &recording, &ExtractParams::default()).unwrap()
+        })
+        .collect()
+}
+
+fn nav() -> NavModel {
+    let scene = Scene::lab();
+    let names = NavMdp::new(&Terrain::new(&scene), FeatureSet::Scene)
+        .unwrap()
+        .names()
+        .to_vec();
+    let training = Training {
+        recordings: 0,
+        paths: 0,
+        steps: 0,
+        horizon: 0,
+        log_likelihood_per_step: 0.0,
+        iterations: 0,
+        converged: false,
+    };
+    NavModel::new(Scene::lab_ron(), names, vec![0.5; 25], training).unwrap()
+}
+
+#[test]
+fn every_run_hands_control_down_and_up_consistently() {
+    let recs = recordings(Task::TableForOne, 0..8);
+    let model = Hierarchy::train(
+        Task::TableForOne,
+        &TrainingSet::from_recordings(&recs),
+        nav(),
+        &HierarchyParams::default(),
+    )
+    .unwrap();
+    let goal = Task::TableForOne.goal();
+    let (mut reached, mut untrained) = (0, 0);
+    // every initial state with nothing held and the person at the table, per H1 state
+    for h in H1State::all() {
+        let v = h.values();
+        // put the table's objects first, the rest on the big shelf (the small shelf takes
+        // no plates)
+        let mut locations = [Location::BigShelf; 10];
+        for (k, first) in [(0usize, 0usize), (1, 4), (2, 8)] {
+            for i in 0..usize::from(v[2 * k]) {
+                locations[first + i] = Location::Table;
+            }
+        }
+        let initial = WorldState::new(locations, hirl_scene::Zone::Table).unwrap();
+        let e = model.run(initial).unwrap();
+        assert_eq!(e.initial, initial);
+        let mut world = initial;
+        let mut walked = 0.0;
+        for m in &e.macros {
+            assert_eq!(H1State::from_world(&world), Some(m.h1));
+            let before = m.h1;
+            for st in &m.steps {
+                assert_eq!(st.state, BranchState::from_world(&world, m.macro_action.kind()));
+                match st.action {
+                    BranchAction::MoveTo(z) => {
+                        let w = st.walk.as_ref().unwrap();
+                        assert_eq!((w.from, w.to), (world.zone(), z));
+                        assert_eq!(st.world, world.with_zone(z));
+                        walked += w.length_m;
+                    }
+                    BranchAction::Grasp | BranchAction::Release => {
+                        assert!(st.walk.is_none());
+                        let surface = world.zone().surface().unwrap();
+                        let moved: Vec<_> = (0..10)
+                            .filter_map(hirl_scene::Object::from_index)
+                            .filter(|o| world.location(*o) != st.world.location(*o))
+                            .collect();
+                        assert_eq!(moved.len(), 1);
+                        assert_eq!(moved[0].kind(), m.macro_action.kind());
+                        if st.action == BranchAction::Grasp {
+                            assert_eq!(world.location(moved[0]), surface);
+                            assert_eq!(st.world.held(), Some(moved[0]));
+                        } else {
+                            assert_eq!(st.world.location(moved[0]), surface);
+                            assert_eq!(world.held(), Some(moved[0]));
+                        }
+                    }
+                }
+                world = st.world;
+            }
+            if e.macros.last() != Some(m) || e.end == EpisodeEnd::GoalReached {
+                assert_eq!(H1State::from_world(&world), before.apply(m.macro_action));
+            }
+        }
+        assert_eq!(world, e.final_state);
+        assert!((walked - e.walked_m).abs() < 1e-9);
+        match e.end {
+            EpisodeEnd::GoalReached => {
+                assert!(goal.is_satisfied(&e.final_state));
+                reached += 1;
+            }
+            EpisodeEnd::NoBranch { macro_action } => {
+                assert!(!goal.is_satisfied(&e.final_state));
+                assert!(model.branch(macro_action).is_none());
+                untrained += 1;
+            }
+            other => panic!("{}: {other:?}", e.initial),
+        }
+    }
+    // every run either sets the table or needs a branch the eight recordings never show
+    // (in this draw, nobody took the jug or the bowl off the table)
+    assert_eq!(reached + untrained, 75);
+    assert!(reached >= 40, "{reached} of 75");
+}
+
+#[test]
+fn comparisons_and_leave_one_out_count_what_they_say() {
+    let recs = recordings(Task::TableForOne, 0..5);
+    let others = recordings(Task::ClearTable, 100..103);
+    let params = HierarchyParams::default();
+    let loo = leave_one_out(Task::TableForOne, &recs, &others, &nav(), &params).unwrap();
+    assert_eq!(loo.folds.len(), 5);
+    let cell = Scene::lab().grid().cell_size();
+    for (f, r) in loo.folds.iter().zip(&recs) {
+        assert_eq!(f.same_macro_sequence, f.demonstrated == f.simulated);
+        assert!((0.0..=1.0).contains(&f.macro_similarity));
+        assert_eq!(f.macro_similarity == 1.0, f.same_macro_sequence);
+        let walked: f64 = r.paths.iter().map(|p| walk_length_m(p, cell)).sum();
+        assert_eq!(f.demonstrated_walk_m, walked);
+        assert_eq!(f.reached_goal, f.end == EpisodeEnd::GoalReached);
+    }
+    let share = loo.folds.iter().filter(|f| f.reached_goal).count() as f64 / 5.0;
+    assert_eq!(loo.reached_goal, share);
+    assert!(loo.reached_goal >= 0.6, "{loo:?}");
+    // the same input, the same numbers
+    assert_eq!(
+        leave_one_out(Task::TableForOne, &recs, &others, &nav(), &params).unwrap(),
+        loo
+    );
+}
+
+#[test]
+fn a_macro_action_without_demonstrations_ends_the_run_at_its_branch() {
+    // task 1 recordings from states that need only moves to the table: no branch takes
+    // anything away, so a start with a laden table cannot be cleared
+    let recs = recordings(Task::TableForOne, 0..6);
+    let mut data = TrainingSet::from_recordings(&recs);
+    data.segments.retain(|s| s.macro_action.is_some_and(|m| m.to_table()));
+    let model = Hierarchy::train(Task::TableForOne, &data, nav(), &HierarchyParams::default()).unwrap();
+    let laden: WorldState = "0,0,0,0,0,0,0,0,0,0,0".parse().unwrap();
+    let e = model.run(laden).unwrap();
+    assert!(
+        matches!(e.end, EpisodeEnd::NoBranch { macro_action } if !macro_action.to_table()),
+        "{:?}",
+        e.end
+    );
+    assert!(e.macros.is_empty());
+}
+
+#[test]
+fn bad_input_is_refused_with_what_is_wrong() {
+    let recs = recordings(Task::TableForOne, 0..3);
+    let params = HierarchyParams::default();
+    let e = Hierarchy::train(Task::TableForOne, &TrainingSet::default(), nav(), &params).unwrap_err();
+    assert!(matches!(e, HierarchyError::NoRecordings), "{e}");
+    // a recording of another task is not a plan to this task's goal
+    let mut data = TrainingSet::from_recordings(&recs);
+    data.h1.push(
+        recordings(Task::ClearTable, 50..51)[0]
+            .h1
+            .iter()
+            .map(|s| s.value)
+            .collect(),
+    );
+    let e = Hierarchy::train(Task::TableForOne, &data, nav(), &params)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("recording 3: H1: demonstration 3"), "{e}");
+    let model = Hierarchy::train(Task::TableForOne, &TrainingSet::from_recordings(&recs), nav(), &params).unwrap();
+    let holding: WorldState = "3,1,1,1,1,1,1,1,1,1,0".parse().unwrap();
+    let e = model.run(holding).unwrap_err().to_string();
+    assert!(e.contains("has an object in the hand"), "{e}");
+    let e = leave_one_out(Task::TableForOne, &recs[..1], &[], &nav(), &params).unwrap_err();
+    assert!(matches!(e, HierarchyError::TooFewRecordings { found: 1 }), "{e}");
+    let bad = HierarchyParams {
+        max_macro_actions: 0,
+        ..params
+    };
+    let e = Hierarchy::train(Task::TableForOne, &TrainingSet::from_recordings(&recs), nav(), &bad).unwrap_err();
+    assert!(e.to_string().contains("max_macro_actions"), "{e}");
+}

@@ -5,6 +5,7 @@
 //! the figure the document reports), `metrics.json`, and figures as SVG and PNG.
 
 mod four_rooms;
+mod hierarchy;
 mod maxent_recovery;
 mod nav;
 mod planner;
@@ -106,6 +107,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "planner",
         about: "H1: the macro planner learned by MaxEnt IRL from H1 sequences, leave-one-out per task",
         run: planner::run,
+    },
+    Experiment {
+        name: "hierarchy",
+        about: "the whole model: H1, H2 and H3 from recordings, runs beside the recordings, leave-one-out",
+        run: hierarchy::run,
     },
 ];
 

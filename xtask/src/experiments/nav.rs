@@ -26,16 +26,16 @@ use std::time::Instant;
 const RECORDINGS: usize = 21;
 
 /// A heat map of one value per cell (obstacles dark) with polylines over it.
-struct MapFigure<'a> {
-    title: String,
-    nx: usize,
-    ny: usize,
-    cell_m: f64,
-    values: &'a [f64],
-    blocked: &'a [bool],
-    paths: Vec<(Vec<Point>, RGBColor, u32)>,
-    scale: u32,
-    range: (f64, f64),
+pub(super) struct MapFigure<'a> {
+    pub(super) title: String,
+    pub(super) nx: usize,
+    pub(super) ny: usize,
+    pub(super) cell_m: f64,
+    pub(super) values: &'a [f64],
+    pub(super) blocked: &'a [bool],
+    pub(super) paths: Vec<(Vec<Point>, RGBColor, u32)>,
+    pub(super) scale: u32,
+    pub(super) range: (f64, f64),
 }
 
 impl Figure for MapFigure<'_> {
@@ -101,7 +101,7 @@ impl Figure for MapFigure<'_> {
     }
 }
 
-fn range(values: &[f64], blocked: &[bool]) -> (f64, f64) {
+pub(super) fn range(values: &[f64], blocked: &[bool]) -> (f64, f64) {
     values
         .iter()
         .zip(blocked)

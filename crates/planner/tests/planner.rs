@@ -192,7 +192,11 @@ fn bad_demonstrations_and_settings_are_refused_with_what_is_wrong() {
         horizon: 2,
         ..p.clone()
     };
-    check_error(std::slice::from_ref(&ok), &short, "takes 3 macro actions, more than the horizon 2");
+    check_error(
+        std::slice::from_ref(&ok),
+        &short,
+        "takes 3 macro actions, more than the horizon 2",
+    );
     for (params, name) in [
         (
             PlannerParams {

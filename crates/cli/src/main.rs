@@ -36,6 +36,9 @@ enum Command {
     Inspect(commands::inspect::Args),
     /// Navigation: learn a cost map from recorded walks (`learn`), plan paths on it (`plan`).
     Nav(commands::nav::Args),
+    /// The whole model: train H1 and H2 on recordings with an H3 model, run it from a
+    /// world state (`run`), or evaluate it by leave-one-out (`evaluate`).
+    Hierarchy(commands::hierarchy::Args),
 }
 
 /// The most worker threads `--threads` accepts: more than the cores of any machine the
@@ -58,6 +61,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Irl(args) => commands::irl::run(&args),
         Command::Inspect(args) => commands::inspect::run(&args),
         Command::Nav(args) => commands::nav::run(&args),
+        Command::Hierarchy(args) => commands::hierarchy::run(&args),
     }
 }
 

@@ -125,6 +125,17 @@ pub fn leave_one_out(
             found: recordings.len(),
         });
     }
+    params.check()?;
+    // every recording's H1 sequence checked first, so that an error names the recording
+    // as given rather than its place in a fold
+    let model = hirl_planner::H1Model::for_task(task)?;
+    for (i, r) in recordings.iter().enumerate() {
+        let h1: Vec<_> = r.h1.iter().map(|s| s.value).collect();
+        hirl_planner::macro_actions(&model, &h1, i).map_err(|e| HierarchyError::Recording {
+            recording: i,
+            source: Box::new(e.into()),
+        })?;
+    }
     let mut folds = Vec::with_capacity(recordings.len());
     for i in 0..recordings.len() {
         let rest: Vec<Sequences> = recordings

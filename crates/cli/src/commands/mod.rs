@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub(crate) mod hierarchy;
 pub(crate) mod inspect;
 pub(crate) mod irl;
 pub(crate) mod nav;

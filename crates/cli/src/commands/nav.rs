@@ -108,7 +108,7 @@ fn plan(args: &PlanArgs) -> Result<()> {
 }
 
 /// The recordings of a folder, in name order.
-fn recording_files(dir: &Path) -> Result<Vec<PathBuf>> {
+pub(crate) fn recording_files(dir: &Path) -> Result<Vec<PathBuf>> {
     let entries = std::fs::read_dir(dir).with_context(|| format!("{}: cannot read the folder", dir.display()))?;
     let mut files = Vec::new();
     for e in entries {

@@ -1,0 +1,205 @@
+//! `hirl hierarchy`: the whole model — H1 and H2 trained from a folder of recordings, H3 a
+//! model written by `hirl nav learn` — run from an initial world state, or evaluated by
+//! leave-one-out over the recordings.
+//!
+//! - `hirl hierarchy run --recordings DIR --nav nav.ron --task N --state S` prints the run:
+//!   `{"task", "initial", "end", "reached_goal", "macro_actions", "walked_m", "final_state",
+//!   "episode"}` (the episode with every branch action, world state and planned walk).
+//! - `hirl hierarchy evaluate --recordings DIR --nav nav.ron --task N` prints the
+//!   leave-one-out of `hirl_hierarchy::leave_one_out`, each fold named by its file.
+//!
+//! The recordings of `DIR` (every `.csv` and `.c3d`, in name order) are recordings of task
+//! `N`: H1 learns from their H1 sequences, H2 from their branch segments and from those of
+//! `--segments DIR2` (recordings of any task) when given. They are read with the scene of
+//! the H3 model.
+
+use super::nav::recording_files;
+use crate::io::{print_json, read_text};
+use anyhow::{Context, Result, bail};
+use hirl_hierarchy::{BranchFeatures, Hierarchy, HierarchyParams, TrainingSet, leave_one_out};
+use hirl_nav::NavModel;
+use hirl_scene::{ExtractParams, ReadParams, Recording, Scene, Sequences, Task, WorldState};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `hirl hierarchy`.
+#[derive(Debug, clap::Args)]
+pub(crate) struct Args {
+    #[command(subcommand)]
+    command: HierarchyCommand,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum HierarchyCommand {
+    /// Train H1 and H2 on the recordings and run the model from an initial world state.
+    Run(RunArgs),
+    /// Leave-one-out over the recordings: train without each, run from its initial state,
+    /// compare.
+    Evaluate(Common),
+}
+
+/// What both subcommands read.
+#[derive(Debug, clap::Args)]
+struct Common {
+    /// Folder of recordings of the task (Motive CSV `.csv`, C3D `.c3d`).
+    #[arg(long, value_name = "DIR")]
+    recordings: PathBuf,
+    /// The H3 model written by `hirl nav learn`.
+    #[arg(long, value_name = "FILE")]
+    nav: PathBuf,
+    /// The task of table 4.1, 1..=16 (its goal is what H1 plans to).
+    #[arg(long, value_name = "N")]
+    task: u8,
+    /// H2's features.
+    #[arg(long, value_enum, default_value_t = Features::PathLength)]
+    features: Features,
+    /// A folder of recordings of any task whose branch segments H2 also learns from.
+    #[arg(long, value_name = "DIR")]
+    segments: Option<PathBuf>,
+}
+
+/// Arguments of `hirl hierarchy run`.
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The initial world state, the thesis's 11 values, e.g. `2,2,2,2,1,1,1,1,1,1,2`.
+    #[arg(long, value_name = "S")]
+    state: String,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Features {
+    /// Path lengths on H3's cost map between the zones' way points.
+    PathLength,
+    /// Euclidean distances to the rigid objects.
+    Euclidean,
+    /// None: a reward per state.
+    None,
+}
+
+impl From<Features> for BranchFeatures {
+    fn from(f: Features) -> Self {
+        match f {
+            Features::PathLength => BranchFeatures::PathLength,
+            Features::Euclidean => BranchFeatures::Euclidean,
+            Features::None => BranchFeatures::None,
+        }
+    }
+}
+
+pub(crate) fn run(args: &Args) -> Result<()> {
+    match &args.command {
+        HierarchyCommand::Run(a) => run_model(a),
+        HierarchyCommand::Evaluate(a) => evaluate(a),
+    }
+}
+
+/// The sequences of every recording of `dir`, with their file names.
+fn read_folder(scene: &Scene, dir: &Path) -> Result<(Vec<String>, Vec<Sequences>)> {
+    let mut names = Vec::new();
+    let mut out = Vec::new();
+    for f in recording_files(dir)? {
+        let bytes = std::fs::read(&f).with_context(|| format!("{}: cannot read", f.display()))?;
+        let rec = Recording::parse(scene, &bytes, &ReadParams::default()).with_context(|| f.display().to_string())?;
+        out.push(extract(scene, &rec).with_context(|| f.display().to_string())?);
+        names.push(f.display().to_string());
+    }
+    Ok((names, out))
+}
+
+fn extract(scene: &Scene, rec: &Recording) -> Result<Sequences> {
+    Ok(hirl_scene::extract(scene, rec, &ExtractParams::default())?)
+}
+
+/// Everything the subcommands share, read and checked.
+struct Inputs {
+    task: Task,
+    nav: NavModel,
+    names: Vec<String>,
+    recordings: Vec<Sequences>,
+    extra: Vec<Sequences>,
+    params: HierarchyParams,
+}
+
+fn inputs(c: &Common) -> Result<Inputs> {
+    let task = Task::from_number(c.task).with_context(|| format!("--task {}", c.task))?;
+    let nav = NavModel::from_ron(&read_text(&c.nav)?).with_context(|| c.nav.display().to_string())?;
+    let (names, recordings) = read_folder(nav.scene(), &c.recordings)?;
+    let extra = match &c.segments {
+        Some(dir) => read_folder(nav.scene(), dir)?.1,
+        None => Vec::new(),
+    };
+    let params = HierarchyParams {
+        features: c.features.into(),
+        ..HierarchyParams::default()
+    };
+    Ok(Inputs {
+        task,
+        nav,
+        names,
+        recordings,
+        extra,
+        params,
+    })
+}
+
+/// A training error that names a recording, with its file.
+fn name_recording(e: hirl_hierarchy::HierarchyError, names: &[String]) -> anyhow::Error {
+    match &e {
+        hirl_hierarchy::HierarchyError::Recording { recording, source } => {
+            let file = names.get(*recording).map_or("?", String::as_str);
+            anyhow::anyhow!("{file}: {source}")
+        }
+        _ => e.into(),
+    }
+}
+
+fn run_model(args: &RunArgs) -> Result<()> {
+    let initial: WorldState = args
+        .state
+        .parse()
+        .with_context(|| format!("--state {:?}", args.state))?;
+    let inp = inputs(&args.common)?;
+    let data = TrainingSet::from_recordings(&inp.recordings).with_segments_of(&inp.extra);
+    let model = Hierarchy::train(inp.task, &data, inp.nav, &inp.params).map_err(|e| name_recording(e, &inp.names))?;
+    let episode = model.run(initial).with_context(|| format!("--state {}", args.state))?;
+    print_json(&json!({
+        "task": inp.task.number(),
+        "initial": episode.initial,
+        "end": episode.end,
+        "reached_goal": episode.reached_goal(),
+        "macro_actions": episode.macro_actions().iter().map(|m| m.branch_name()).collect::<Vec<_>>(),
+        "walked_m": episode.walked_m,
+        "final_state": episode.final_state,
+        "episode": episode,
+    }))
+}
+
+fn evaluate(c: &Common) -> Result<()> {
+    let inp = inputs(c)?;
+    if inp.recordings.len() < 2 {
+        bail!(
+            "{}: leave-one-out needs at least 2 recordings, found {}",
+            c.recordings.display(),
+            inp.recordings.len()
+        );
+    }
+    let loo = leave_one_out(inp.task, &inp.recordings, &inp.extra, &inp.nav, &inp.params)
+        .map_err(|e| name_recording(e, &inp.names))?;
+    let folds: Vec<_> = inp
+        .names
+        .iter()
+        .zip(&loo.folds)
+        .map(|(n, f)| json!({"recording": n, "fold": f}))
+        .collect();
+    print_json(&json!({
+        "task": inp.task.number(),
+        "recordings": inp.names.len(),
+        "reached_goal": loo.reached_goal,
+        "same_macro_sequence": loo.same_macro_sequence,
+        "macro_similarity": loo.macro_similarity,
+        "walk_ratio": loo.walk_ratio,
+        "folds": folds,
+    }))
+}

@@ -1,0 +1,157 @@
+//! `hirl hierarchy run` and `hirl hierarchy evaluate` on synthetic recordings.
+
+mod common;
+
+use common::{check_error, run_ok, scratch_dir};
+use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
+use hirl_nav::{FeatureSet, NavMdp, NavModel, Terrain, Training};
+use hirl_scene::{Scene, Task, WorldState};
+use std::path::PathBuf;
+
+/// A folder of recordings of `task` (seeds `seeds`), and an H3 model file beside it.
+fn setup(name: &str, task: Task, seeds: std::ops::Range<u64>) -> (PathBuf, PathBuf) {
+    let scene = Scene::lab();
+    let dir = scratch_dir().join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    for seed in seeds {
+        let initial = random_initial(&scene, task, &mut rng(seed, 9));
+        let demo = demonstrate(&scene, task, initial, seed).unwrap();
+        let csv = demo
+            .motive_csv(&scene, &RecordingStyle::plain(&scene, "take"), &NoiseParams::default())
+            .unwrap();
+        std::fs::write(dir.join(format!("r{seed:02}.csv")), csv).unwrap();
+    }
+    let names = NavMdp::new(&Terrain::new(&scene), FeatureSet::Scene)
+        .unwrap()
+        .names()
+        .to_vec();
+    let training = Training {
+        recordings: 0,
+        paths: 0,
+        steps: 0,
+        horizon: 0,
+        log_likelihood_per_step: 0.0,
+        iterations: 0,
+        converged: false,
+    };
+    let nav = NavModel::new(Scene::lab_ron(), names, vec![0.5; 25], training).unwrap();
+    let nav_path = scratch_dir().join(format!("{name}_nav.ron"));
+    std::fs::write(&nav_path, nav.to_ron().unwrap()).unwrap();
+    (dir, nav_path)
+}
+
+#[test]
+fn run_sets_the_table_and_evaluate_scores_every_recording() {
+    let (dir, nav) = setup("task1", Task::TableForOne, 0..6);
+    let (d, n) = (dir.to_str().unwrap(), nav.to_str().unwrap());
+    let v = run_ok(&[
+        "hierarchy",
+        "run",
+        "--recordings",
+        d,
+        "--nav",
+        n,
+        "--task",
+        "1",
+        "--state",
+        "2,2,2,2,1,1,1,1,1,1,2",
+    ]);
+    assert_eq!(v["task"], 1);
+    assert_eq!(v["initial"], serde_json::json!([2, 2, 2, 2, 1, 1, 1, 1, 1, 1, 2]));
+    assert_eq!(v["reached_goal"], true, "{v}");
+    let values: Vec<u8> = v["final_state"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_u64().unwrap() as u8)
+        .collect();
+    let final_state = WorldState::from_values(&values).unwrap();
+    assert!(Task::TableForOne.goal().is_satisfied(&final_state));
+    // everything on the shelves: one cup, one plate, one of the jug and bowl to the table
+    let macros: Vec<&str> = v["macro_actions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert_eq!(macros.len(), 3, "{macros:?}");
+    for m in ["H24", "H25", "H26"] {
+        assert!(macros.contains(&m), "{macros:?}");
+    }
+    assert!(v["walked_m"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["episode"]["macros"].as_array().unwrap().len(), 3);
+
+    let e = run_ok(&[
+        "hierarchy",
+        "evaluate",
+        "--recordings",
+        d,
+        "--nav",
+        n,
+        "--task",
+        "1",
+        "--features",
+        "euclidean",
+    ]);
+    assert_eq!(e["recordings"], 6);
+    let folds = e["folds"].as_array().unwrap();
+    assert_eq!(folds.len(), 6);
+    assert!(folds[0]["recording"].as_str().unwrap().ends_with("r00.csv"));
+    let reached = folds.iter().filter(|f| f["fold"]["reached_goal"] == true).count();
+    assert_eq!(e["reached_goal"].as_f64().unwrap(), reached as f64 / 6.0);
+}
+
+#[test]
+fn bad_input_gives_one_error_line_naming_what_is_wrong() {
+    let (dir, nav) = setup("bad", Task::TableForOne, 10..12);
+    let (d, n) = (dir.to_str().unwrap(), nav.to_str().unwrap());
+    let base = ["hierarchy", "run", "--recordings", d, "--nav", n];
+    let with = |extra: &[&'static str]| -> Vec<&str> { base.iter().copied().chain(extra.iter().copied()).collect() };
+    check_error(
+        &with(&["--task", "17", "--state", "2,2,2,2,1,1,1,1,1,1,2"]),
+        &["--task 17"],
+    );
+    check_error(&with(&["--task", "1", "--state", "2,2,2"]), &["--state", "11"]);
+    check_error(
+        &with(&["--task", "1", "--state", "3,2,2,2,1,1,1,1,1,1,2"]),
+        &["--state", "has an object in the hand"],
+    );
+    check_error(
+        &[
+            "hierarchy",
+            "run",
+            "--recordings",
+            d,
+            "--nav",
+            d,
+            "--task",
+            "1",
+            "--state",
+            "2,2,2,2,1,1,1,1,1,1,2",
+        ],
+        &[d],
+    );
+    // a recording of another task is not a plan to task 1's goal: the file is named
+    let (other, _) = setup("other", Task::ClearTable, 20..21);
+    std::fs::copy(other.join("r20.csv"), dir.join("r99.csv")).unwrap();
+    check_error(
+        &with(&["--task", "1", "--state", "2,2,2,2,1,1,1,1,1,1,2"]),
+        &["r99.csv", "H1"],
+    );
+    let one = scratch_dir().join("one");
+    std::fs::create_dir_all(&one).unwrap();
+    std::fs::copy(dir.join("r10.csv"), one.join("r10.csv")).unwrap();
+    check_error(
+        &[
+            "hierarchy",
+            "evaluate",
+            "--recordings",
+            one.to_str().unwrap(),
+            "--nav",
+            n,
+            "--task",
+            "1",
+        ],
+        &["at least 2 recordings"],
+    );
+}

@@ -125,6 +125,22 @@ pub(crate) fn record(scene: &Scene, p: &Planned) -> Result<(Demonstration, Recor
     Ok((demo, style, csv, check))
 }
 
+/// Makes every planned recording, writes it as a Motive CSV export (in memory), reads it
+/// back and extracts its sequences, as a user's files would be; in parallel, results in
+/// plan order.
+pub(crate) fn extracted(scene: &Scene, planned: &[Planned]) -> Result<Vec<(Planned, hirl_scene::Sequences)>> {
+    planned
+        .par_iter()
+        .map(|p| -> Result<_> {
+            let (_, _, csv, _) = record(scene, p)?;
+            let rec =
+                Recording::parse(scene, csv.as_bytes(), &ReadParams::default()).with_context(|| p.file.clone())?;
+            let seq = extract(scene, &rec, &ExtractParams::default()).with_context(|| p.file.clone())?;
+            Ok((p.clone(), seq))
+        })
+        .collect()
+}
+
 /// Reads a recording of `demo` and compares what the reader finds with the demonstrator's
 /// own log.
 pub(crate) fn read_back(scene: &Scene, demo: &Demonstration, bytes: &[u8]) -> Result<Check> {

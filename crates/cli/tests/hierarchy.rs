@@ -4,7 +4,7 @@ mod common;
 
 use common::{check_error, run_ok, scratch_dir};
 use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
-use hirl_nav::{FeatureSet, NavMdp, NavModel, Terrain, Training};
+use hirl_nav::NavModel;
 use hirl_scene::{Scene, Task, WorldState};
 use std::path::PathBuf;
 
@@ -21,20 +21,7 @@ fn setup(name: &str, task: Task, seeds: std::ops::Range<u64>) -> (PathBuf, PathB
             .unwrap();
         std::fs::write(dir.join(format!("r{seed:02}.csv")), csv).unwrap();
     }
-    let names = NavMdp::new(&Terrain::new(&scene), FeatureSet::Scene)
-        .unwrap()
-        .names()
-        .to_vec();
-    let training = Training {
-        recordings: 0,
-        paths: 0,
-        steps: 0,
-        horizon: 0,
-        log_likelihood_per_step: 0.0,
-        iterations: 0,
-        converged: false,
-    };
-    let nav = NavModel::new(Scene::lab_ron(), names, vec![0.5; 25], training).unwrap();
+    let nav = NavModel::with_constant_weights(Scene::lab_ron(), 0.5).unwrap();
     let nav_path = scratch_dir().join(format!("{name}_nav.ron"));
     std::fs::write(&nav_path, nav.to_ron().unwrap()).unwrap();
     (dir, nav_path)

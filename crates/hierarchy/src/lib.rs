@@ -17,7 +17,7 @@
 //! ```
 //! use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
 //! use hirl_hierarchy::{Hierarchy, HierarchyParams, TrainingSet};
-//! use hirl_nav::{FeatureSet, NavMdp, NavModel, Terrain, Training};
+//! use hirl_nav::NavModel;
 //! use hirl_scene::{ExtractParams, ReadParams, Recording, Scene, Task, extract};
 //!
 //! let scene = Scene::lab();
@@ -31,9 +31,7 @@
 //!     recordings.push(extract(&scene, &recording, &ExtractParams::default())?);
 //! }
 //! // H3 with every feature weight 0.5 (`learn_nav` learns it from the recordings' walks)
-//! let names = NavMdp::new(&Terrain::new(&scene), FeatureSet::Scene)?.names().to_vec();
-//! let training = Training { recordings: 0, paths: 0, steps: 0, horizon: 0, log_likelihood_per_step: 0.0, iterations: 0, converged: false };
-//! let nav = NavModel::new(Scene::lab_ron(), names, vec![0.5; 25], training)?;
+//! let nav = NavModel::with_constant_weights(Scene::lab_ron(), 0.5)?;
 //! let data = TrainingSet::from_recordings(&recordings);
 //! let model = Hierarchy::train(Task::TableForOne, &data, nav, &HierarchyParams::default())?;
 //! let episode = model.run("2,2,2,2,1,1,1,1,1,1,2".parse()?)?;

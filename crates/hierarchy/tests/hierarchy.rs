@@ -5,7 +5,7 @@ use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial
 use hirl_hierarchy::{
     EpisodeEnd, Hierarchy, HierarchyError, HierarchyParams, TrainingSet, leave_one_out, walk_length_m,
 };
-use hirl_nav::{FeatureSet, NavMdp, NavModel, Terrain, Training};
+use hirl_nav::NavModel;
 use hirl_scene::{
     BranchAction, BranchState, ExtractParams, H1State, Location, ReadParams, Recording, Scene, Sequences, Task,
     WorldState, extract,
@@ -27,21 +27,7 @@ fn recordings(task: Task, seeds: std::ops::Range<u64>) -> Vec<Sequences> {
 }
 
 fn nav() -> NavModel {
-    let scene = Scene::lab();
-    let names = NavMdp::new(&Terrain::new(&scene), FeatureSet::Scene)
-        .unwrap()
-        .names()
-        .to_vec();
-    let training = Training {
-        recordings: 0,
-        paths: 0,
-        steps: 0,
-        horizon: 0,
-        log_likelihood_per_step: 0.0,
-        iterations: 0,
-        converged: false,
-    };
-    NavModel::new(Scene::lab_ron(), names, vec![0.5; 25], training).unwrap()
+    NavModel::with_constant_weights(Scene::lab_ron(), 0.5).unwrap()
 }
 
 #[test]

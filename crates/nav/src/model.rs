@@ -108,6 +108,45 @@ impl NavModel {
         )
     }
 
+    /// A model that was not learned: every one of the scene's 25 feature weights is
+    /// `weight` (`0.5` is where learning starts, [`crate::LearnParams::initial_weight`]),
+    /// and its [`Training`] records no data (all counts 0, `converged` false). For runs of
+    /// the levels above H3 that need some cost map, and for tests.
+    ///
+    /// # Errors
+    /// As [`NavModel::new`]: errors of the scene file, a weight that is negative or not
+    /// finite.
+    ///
+    /// # Example
+    /// ```
+    /// use hirl_nav::NavModel;
+    /// use hirl_scene::{Scene, Zone};
+    ///
+    /// let model = NavModel::with_constant_weights(Scene::lab_ron(), 0.5)?;
+    /// assert_eq!(model.weights(), &[0.5; 25]);
+    /// assert_eq!(model.training().paths, 0);
+    /// let m = model.way_point_matrix()?;
+    /// assert!((m.length(Zone::Table, Zone::BigShelf) - 0.8).abs() < 0.05);
+    /// # Ok::<(), hirl_nav::NavError>(())
+    /// ```
+    pub fn with_constant_weights(scene_ron: &str, weight: f64) -> Result<NavModel> {
+        let scene = Scene::from_ron(scene_ron)?;
+        let names = crate::NavMdp::new(&Terrain::new(&scene), crate::FeatureSet::Scene)?
+            .names()
+            .to_vec();
+        let n = names.len();
+        let training = Training {
+            recordings: 0,
+            paths: 0,
+            steps: 0,
+            horizon: 0,
+            log_likelihood_per_step: 0.0,
+            iterations: 0,
+            converged: false,
+        };
+        NavModel::new(scene_ron, names, vec![weight; n], training)
+    }
+
     /// A model of learned weights over the scene of `scene_ron`.
     ///
     /// # Errors

@@ -4,14 +4,13 @@
 
 use super::Context;
 use super::nav::{MapFigure, range};
-use crate::demos::{plan, record};
+use crate::demos::{extracted, plan};
 use crate::plot;
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use hirl_hierarchy::{BranchFeatures, Episode, Hierarchy, HierarchyParams, TrainingSet, learn_nav, leave_one_out};
 use hirl_nav::LearnParams;
-use hirl_scene::{Cell, ExtractParams, Point, ReadParams, Recording, Scene, Sequences, Task, extract};
+use hirl_scene::{Cell, Point, Scene, Sequences, Task};
 use plotters::prelude::RGBColor;
-use rayon::prelude::*;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -70,16 +69,10 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         }),
     )?;
     let planned = plan(&scene, ctx.seed, TASK1_RECORDINGS, PER_TASK)?;
-    let sequences: Vec<(Task, String, Sequences)> = planned
-        .par_iter()
-        .map(|p| -> Result<_> {
-            let (_, _, csv, _) = record(&scene, p)?;
-            let rec =
-                Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).with_context(|| p.file.clone())?;
-            let seq = extract(&scene, &rec, &ExtractParams::default()).with_context(|| p.file.clone())?;
-            Ok((p.task, p.file.clone(), seq))
-        })
-        .collect::<Result<_>>()?;
+    let sequences: Vec<(Task, String, Sequences)> = extracted(&scene, &planned)?
+        .into_iter()
+        .map(|(p, seq)| (p.task, p.file, seq))
+        .collect();
     let of_task = |t: Task| -> Vec<Sequences> {
         sequences
             .iter()

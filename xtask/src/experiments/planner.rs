@@ -2,11 +2,10 @@
 //! of the synthetic recordings and scored by leave-one-out (thesis §5.1).
 
 use super::Context;
-use crate::demos::{plan, record};
+use crate::demos::{extracted, plan};
 use anyhow::{Context as _, Result};
 use hirl_planner::{H1Features, H1Model, LeaveOneOut, Outcome, Planner, PlannerParams, leave_one_out};
-use hirl_scene::{ExtractParams, H1State, ReadParams, Recording, Scene, Task, extract};
-use rayon::prelude::*;
+use hirl_scene::{H1State, Scene, Task};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -50,16 +49,10 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         .filter(|p| TASKS.contains(&p.task))
         .collect();
     // every recording made, written as the dataset would be, read back and extracted
-    let sequences: Vec<(Task, String, Vec<H1State>)> = planned
-        .par_iter()
-        .map(|p| -> Result<_> {
-            let (_, _, csv, _) = record(&scene, p)?;
-            let rec =
-                Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).with_context(|| p.file.clone())?;
-            let seq = extract(&scene, &rec, &ExtractParams::default()).with_context(|| p.file.clone())?;
-            Ok((p.task, p.file.clone(), seq.h1.iter().map(|s| s.value).collect()))
-        })
-        .collect::<Result<_>>()?;
+    let sequences: Vec<(Task, String, Vec<H1State>)> = extracted(&scene, &planned)?
+        .into_iter()
+        .map(|(p, seq)| (p.task, p.file, seq.h1.iter().map(|s| s.value).collect()))
+        .collect();
 
     let variants: [(&str, H1Features, f64); 5] = [
         (

@@ -105,6 +105,40 @@ pub enum BranchError {
         /// The last action.
         action: BranchAction,
     },
+    /// A grasp from, or a release onto, a surface that does not take the branch's kind in
+    /// the scene of the model (a plate released on the lab's small shelf).
+    #[error(
+        "{branch}: segment {segment}, position {position}: {action} in {state} is not allowed in the scene: the {surface} does not take {}s", .branch.kind().name()
+    )]
+    NotInScene {
+        /// The branch.
+        branch: MacroAction,
+        /// Index of the segment.
+        segment: usize,
+        /// Position of `state` in the segment.
+        position: usize,
+        /// The state the action is taken in.
+        state: BranchState,
+        /// The action.
+        action: BranchAction,
+        /// The surface of the person's zone.
+        surface: Location,
+    },
+    /// A state the scene of the model cannot hold: an object on a surface that does not
+    /// take its kind.
+    #[error(
+        "{branch}: segment {segment}, position {position}: the scene cannot hold state {state}: a surface holds {}s it does not take", .branch.kind().name()
+    )]
+    OutsideScene {
+        /// The branch.
+        branch: MacroAction,
+        /// Index of the segment.
+        segment: usize,
+        /// Position of `state` in the segment.
+        position: usize,
+        /// The state.
+        state: BranchState,
+    },
     /// A path of another branch.
     #[error("{branch}: path {segment} is a path of {found}")]
     WrongBranch {

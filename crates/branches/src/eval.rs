@@ -16,9 +16,10 @@
 
 use crate::error::{BranchError, Result};
 use crate::features::FeatureSet;
-use crate::learn::{LearnParams, LearnedBranch, RunEnd, learn};
+use crate::learn::{LearnParams, LearnedBranch, RunEnd};
+use crate::model::BranchModel;
 use crate::paths::{BranchPath, PathOptions};
-use hirl_scene::{BranchSegment, BranchState, MacroAction};
+use hirl_scene::{BranchSegment, BranchState, MacroAction, Scene};
 use serde::Serialize;
 
 /// One fold of leave-one-out: a held-out segment against the policy learned on the others.
@@ -42,10 +43,11 @@ pub struct Fold {
     pub converged: bool,
 }
 
-/// Every state of a branch run under one policy.
+/// Every state of a branch (that its scene can hold) run under one policy.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct Coverage {
-    /// States of the branch.
+    /// States of the branch that the scene can hold ([`BranchModel::admits`]; all of them
+    /// for a model made by [`BranchModel::new`]).
     pub states: usize,
     /// States from which some action sequence ends the branch.
     pub can_finish: usize,
@@ -79,7 +81,9 @@ pub struct BranchReport {
     pub coverage: Coverage,
 }
 
-/// Runs `learned` from every state of its branch (thesis §5.1, the test of all states).
+/// Runs `learned` from every state of its branch that its model's scene can hold
+/// ([`BranchModel::admits`]; every state, for a model made by [`BranchModel::new`]): the
+/// thesis's test of all states (§5.1).
 ///
 /// # Errors
 /// None in practice (every state is of the branch's kind).
@@ -89,14 +93,15 @@ pub struct BranchReport {
 pub fn coverage(learned: &LearnedBranch, max_steps: usize) -> Result<Coverage> {
     let model = learned.model();
     let can = model.can_finish();
+    let admitted: Vec<bool> = model.states().iter().map(|s| model.admits(s)).collect();
     let mut c = Coverage {
-        states: model.n_states(),
-        can_finish: can.iter().filter(|&&x| x).count(),
+        states: admitted.iter().filter(|&&x| x).count(),
+        can_finish: can.iter().zip(&admitted).filter(|&(&c, &a)| c && a).count(),
         finished: 0,
         blocked: 0,
         step_cap: 0,
     };
-    for s in model.states() {
+    for s in model.states().iter().filter(|s| model.admits(s)) {
         match learned.run(s, max_steps)?.end {
             RunEnd::Finished => c.finished += 1,
             RunEnd::Blocked { .. } => c.blocked += 1,
@@ -106,7 +111,8 @@ pub fn coverage(learned: &LearnedBranch, max_steps: usize) -> Result<Coverage> {
     Ok(c)
 }
 
-/// Leave-one-out over the paths of `branch` (thesis §5.1).
+/// Leave-one-out over the paths of `branch` (thesis §5.1), in the model of
+/// [`BranchModel::new`] ([`BranchModel::leave_one_out`] runs it in the model of a scene).
 ///
 /// # Arguments
 /// - `branch`, `features`: the branch and its feature set.
@@ -118,10 +124,10 @@ pub fn coverage(learned: &LearnedBranch, max_steps: usize) -> Result<Coverage> {
 /// [`Coverage`] of the policy learned on all paths.
 ///
 /// # Errors
-/// [`BranchError::TooFewSegments`]; the errors of [`learn`].
+/// [`BranchError::TooFewSegments`]; the errors of [`learn`](crate::learn()).
 ///
 /// # Complexity
-/// `paths.len() + 1` fits of [`learn`].
+/// `paths.len() + 1` fits of [`learn`](crate::learn()).
 ///
 /// # Example
 /// ```
@@ -162,56 +168,82 @@ pub fn leave_one_out(
     paths: &[BranchPath],
     params: &LearnParams,
 ) -> Result<BranchReport> {
-    params.check()?;
-    if paths.len() < 2 {
-        return Err(BranchError::TooFewSegments {
+    BranchModel::new(branch)?.leave_one_out(features, paths, params)
+}
+
+impl BranchModel {
+    /// [`leave_one_out()`] over this model: every fold learns with
+    /// [`BranchModel::learn`], and the coverage counts the states the model's scene can
+    /// hold.
+    ///
+    /// # Errors
+    /// As [`leave_one_out()`]; the errors of [`BranchModel::check_path`] for a path,
+    /// numbered by its index in `paths`, that is not one of the model's (checked before
+    /// any fold is learned).
+    ///
+    /// # Complexity
+    /// `paths.len() + 1` fits of [`BranchModel::learn`].
+    pub fn leave_one_out(
+        &self,
+        features: &FeatureSet,
+        paths: &[BranchPath],
+        params: &LearnParams,
+    ) -> Result<BranchReport> {
+        params.check()?;
+        let branch = self.branch();
+        if paths.len() < 2 {
+            return Err(BranchError::TooFewSegments {
+                branch,
+                found: paths.len(),
+            });
+        }
+        for (segment, p) in paths.iter().enumerate() {
+            self.check_path(p, segment)?;
+        }
+        let mut folds = Vec::with_capacity(paths.len());
+        for (i, held) in paths.iter().enumerate() {
+            let train: Vec<BranchPath> = paths
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != i)
+                .map(|(_, p)| p.clone())
+                .collect();
+            let learned = self.learn(features, &train, params)?;
+            let matching = held
+                .states()
+                .iter()
+                .zip(held.actions())
+                .map(|(s, a)| learned.action(s).map(|b| b == *a))
+                .collect::<Result<Vec<bool>>>()?
+                .into_iter()
+                .filter(|&m| m)
+                .count();
+            let run = learned.run(&held.start(), params.max_run_steps)?;
+            folds.push(Fold {
+                held_out: i,
+                start: held.start(),
+                steps: held.steps(),
+                matching_decisions: matching,
+                reproduced: run.finished() && run.states == held.states() && run.actions == held.actions(),
+                run_steps: run.actions.len(),
+                run_end: run.end,
+                converged: learned.converged(),
+            });
+        }
+        let all = self.learn(features, paths, params)?;
+        let decisions: usize = folds.iter().map(|f| f.steps).sum();
+        let matching: usize = folds.iter().map(|f| f.matching_decisions).sum();
+        Ok(BranchReport {
             branch,
-            found: paths.len(),
-        });
+            branch_name: branch.branch_name(),
+            feature_set: features.name(),
+            segments: paths.len(),
+            reproduced: folds.iter().filter(|f| f.reproduced).count() as f64 / folds.len() as f64,
+            decision_accuracy: matching as f64 / decisions.max(1) as f64,
+            coverage: coverage(&all, params.max_run_steps)?,
+            folds,
+        })
     }
-    let mut folds = Vec::with_capacity(paths.len());
-    for (i, held) in paths.iter().enumerate() {
-        let train: Vec<BranchPath> = paths
-            .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .map(|(_, p)| p.clone())
-            .collect();
-        let learned = learn(branch, features, &train, params)?;
-        let matching = held
-            .states()
-            .iter()
-            .zip(held.actions())
-            .map(|(s, a)| learned.action(s).map(|b| b == *a))
-            .collect::<Result<Vec<bool>>>()?
-            .into_iter()
-            .filter(|&m| m)
-            .count();
-        let run = learned.run(&held.start(), params.max_run_steps)?;
-        folds.push(Fold {
-            held_out: i,
-            start: held.start(),
-            steps: held.steps(),
-            matching_decisions: matching,
-            reproduced: run.finished() && run.states == held.states() && run.actions == held.actions(),
-            run_steps: run.actions.len(),
-            run_end: run.end,
-            converged: learned.converged(),
-        });
-    }
-    let all = learn(branch, features, paths, params)?;
-    let decisions: usize = folds.iter().map(|f| f.steps).sum();
-    let matching: usize = folds.iter().map(|f| f.matching_decisions).sum();
-    Ok(BranchReport {
-        branch,
-        branch_name: branch.branch_name(),
-        feature_set: features.name(),
-        segments: paths.len(),
-        reproduced: folds.iter().filter(|f| f.reproduced).count() as f64 / folds.len() as f64,
-        decision_accuracy: matching as f64 / decisions.max(1) as f64,
-        coverage: coverage(&all, params.max_run_steps)?,
-        folds,
-    })
 }
 
 /// Leave-one-out of every branch with at least two segments among `segments` (extracted
@@ -227,14 +259,47 @@ pub fn cross_validate(
     options: PathOptions,
     params: &LearnParams,
 ) -> Result<Vec<BranchReport>> {
+    cross_validate_models(BranchModel::new, segments, feature_sets, options, params)
+}
+
+/// [`cross_validate`] in the models of `scene` ([`BranchModel::for_scene`]): every segment
+/// must take only the grasps and releases the scene allows.
+///
+/// # Errors
+/// As [`cross_validate`]; the errors of [`BranchModel::check_path`], the segments numbered
+/// by their index in `segments`.
+pub fn cross_validate_scene(
+    scene: &Scene,
+    segments: &[BranchSegment],
+    feature_sets: &[FeatureSet],
+    options: PathOptions,
+    params: &LearnParams,
+) -> Result<Vec<BranchReport>> {
+    cross_validate_models(
+        |b| BranchModel::for_scene(b, scene),
+        segments,
+        feature_sets,
+        options,
+        params,
+    )
+}
+
+fn cross_validate_models(
+    model_of: impl Fn(MacroAction) -> Result<BranchModel>,
+    segments: &[BranchSegment],
+    feature_sets: &[FeatureSet],
+    options: PathOptions,
+    params: &LearnParams,
+) -> Result<Vec<BranchReport>> {
     let mut out = Vec::new();
     for branch in MacroAction::ALL {
-        let paths = BranchPath::from_segments(branch, segments, options)?;
+        let model = model_of(branch)?;
+        let paths = model.paths(segments, options)?;
         if paths.len() < 2 {
             continue;
         }
         for features in feature_sets {
-            out.push(leave_one_out(branch, features, &paths, params)?);
+            out.push(model.leave_one_out(features, &paths, params)?);
         }
     }
     Ok(out)

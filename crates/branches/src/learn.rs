@@ -295,7 +295,9 @@ impl LearnedBranch {
     }
 }
 
-/// Learns the reward of `branch` over `features` from demonstrated `paths`.
+/// Learns the reward of `branch` over `features` from demonstrated `paths`, in the model of
+/// [`BranchModel::new`] (every surface takes every kind; [`BranchModel::learn`] learns in
+/// the model of a scene).
 ///
 /// # Arguments
 /// - `branch`: the macro action; every path must be one of its.
@@ -348,39 +350,82 @@ pub fn learn(
     paths: &[BranchPath],
     params: &LearnParams,
 ) -> Result<LearnedBranch> {
-    params.check()?;
-    if paths.is_empty() {
-        return Err(BranchError::NoSegments { branch });
+    BranchModel::new(branch)?.learn(features, paths, params)
+}
+
+impl BranchModel {
+    /// [`learn()`] over this model: the model of a scene ([`BranchModel::for_scene`])
+    /// learns a policy that takes only the grasps and releases the scene allows, from paths
+    /// that take only those.
+    ///
+    /// # Errors
+    /// As [`learn()`]; the errors of [`BranchModel::check_path`] for a path, numbered by its
+    /// index in `paths`, that is not one of the model's.
+    ///
+    /// # Complexity
+    /// As [`learn()`].
+    ///
+    /// # Example
+    /// ```
+    /// use hirl_branches::{BranchError, BranchModel, BranchPath, FeatureSet, LearnParams, PathOptions};
+    /// use hirl_scene::{BranchAction, BranchState, Location, MacroAction, ObjectKind, Scene, Zone};
+    ///
+    /// // H22: a plate from the table to the small shelf, which the lab's small shelf refuses
+    /// let h22 = MacroAction::PlateTableToShelves;
+    /// let mut s = BranchState::new(ObjectKind::Plate, 1, 3, 0, Zone::BigShelf, false)?;
+    /// let mut states = vec![s];
+    /// for a in [BranchAction::MoveTo(Zone::Table), BranchAction::Grasp,
+    ///           BranchAction::MoveTo(Zone::SmallShelf), BranchAction::Release] {
+    ///     s = s.apply(h22, a).unwrap();
+    ///     states.push(s);
+    /// }
+    /// let path = BranchPath::new(h22, &states, PathOptions::default())?;
+    /// let lab = BranchModel::for_scene(h22, &Scene::lab())?;
+    /// let e = lab.learn(&FeatureSet::Indicators, &[path], &LearnParams::default()).unwrap_err();
+    /// assert!(matches!(
+    ///     e,
+    ///     BranchError::NotInScene { segment: 0, position: 3, action: BranchAction::Release,
+    ///                               surface: Location::SmallShelf, .. }
+    /// ));
+    /// assert_eq!(
+    ///     e.to_string(),
+    ///     "H22: segment 0, position 3: release in [0,3,0,2,1] is not allowed in the scene: \
+    ///      the small_shelf does not take plates"
+    /// );
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn learn(&self, features: &FeatureSet, paths: &[BranchPath], params: &LearnParams) -> Result<LearnedBranch> {
+        params.check()?;
+        let branch = self.branch();
+        if paths.is_empty() {
+            return Err(BranchError::NoSegments { branch });
+        }
+        for (segment, p) in paths.iter().enumerate() {
+            self.check_path(p, segment)?;
+        }
+        let model = self.clone();
+        let mut ordered: Vec<&BranchPath> = paths.iter().collect();
+        ordered.sort_by_cached_key(|p| p.sort_key());
+        let demos = ordered
+            .iter()
+            .map(|p| p.demonstration(&model))
+            .collect::<Result<Vec<Demonstration>>>()?;
+        let horizon = params.horizon.max(ordered.iter().map(|p| p.steps()).max().unwrap_or(0));
+        let phi = features.features(&model)?;
+        let maxent = MaxEntParams::new(horizon);
+        let problem = MaxEntProblem::new(model.mdp(), &phi, &demos, &maxent)?;
+        let optimiser = Lbfgs {
+            stopping: Stopping {
+                max_iterations: params.max_iterations,
+                gradient_tolerance: params.gradient_tolerance,
+                ..Stopping::default()
+            },
+            ..Lbfgs::default()
+        };
+        let fit = optimiser.fit(&problem, &vec![0.0; phi.n_features()])?;
+        let summary = (fit.converged, fit.iterations, fit.evaluation.log_likelihood);
+        LearnedBranch::with_policy(model, features, &phi, fit.theta, horizon, Some(summary))
     }
-    if let Some((segment, p)) = paths.iter().enumerate().find(|(_, p)| p.branch() != branch) {
-        return Err(BranchError::WrongBranch {
-            branch,
-            segment,
-            found: p.branch(),
-        });
-    }
-    let model = BranchModel::new(branch)?;
-    let mut ordered: Vec<&BranchPath> = paths.iter().collect();
-    ordered.sort_by_cached_key(|p| p.sort_key());
-    let demos = ordered
-        .iter()
-        .map(|p| p.demonstration(&model))
-        .collect::<Result<Vec<Demonstration>>>()?;
-    let horizon = params.horizon.max(ordered.iter().map(|p| p.steps()).max().unwrap_or(0));
-    let phi = features.features(&model)?;
-    let maxent = MaxEntParams::new(horizon);
-    let problem = MaxEntProblem::new(model.mdp(), &phi, &demos, &maxent)?;
-    let optimiser = Lbfgs {
-        stopping: Stopping {
-            max_iterations: params.max_iterations,
-            gradient_tolerance: params.gradient_tolerance,
-            ..Stopping::default()
-        },
-        ..Lbfgs::default()
-    };
-    let fit = optimiser.fit(&problem, &vec![0.0; phi.n_features()])?;
-    let summary = (fit.converged, fit.iterations, fit.evaluation.log_likelihood);
-    LearnedBranch::with_policy(model, features, &phi, fit.theta, horizon, Some(summary))
 }
 
 #[cfg(test)]

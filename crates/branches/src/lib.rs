@@ -14,7 +14,11 @@
 //! - **Actions**: the six [`hirl_scene::BranchAction`]s, `MoveTo(zone)` for the four zones,
 //!   `Grasp`, `Release`; an action is available where [`hirl_scene::BranchState::apply`]
 //!   allows it (no move to the zone one is in, a grasp only from a source of the macro
-//!   action with nothing in the hand, a release only onto a destination).
+//!   action with nothing in the hand, a release only onto a destination). The model of a
+//!   scene, [`BranchModel::for_scene`], also keeps to what the furniture takes: in the lab
+//!   no plate is released on, or grasped from, the small shelf ("the small shelf cannot
+//!   accommodate a plate", §5.1), and a demonstrated path that does so is refused with
+//!   [`BranchError::NotInScene`] naming the segment, position, state and action.
 //! - **Termination**: the macro action is done when an object of its kind has been released
 //!   on one of its destinations. Every available release is therefore a `done` transition
 //!   of the [`BranchModel`]; the model has no terminal states, because the states a release
@@ -38,7 +42,9 @@
 //! loop as [`RunEnd::Blocked`]. [`leave_one_out`] reproduces §5.1's cross validation per
 //! branch and feature set: the fraction of held-out segments reproduced exactly, the
 //! fraction of held-out decisions matched, and the [`Coverage`] of every state under the
-//! final policy ([`eval`]).
+//! final policy ([`eval`]). [`BranchModel::learn`], [`BranchModel::leave_one_out`] and
+//! [`cross_validate_scene`] do the same in the model of a scene; the free functions use
+//! [`BranchModel::new`], in which every surface takes every kind.
 //!
 //! ## Example
 //!
@@ -86,7 +92,7 @@ mod model;
 pub mod paths;
 
 pub use error::{BranchError, Result};
-pub use eval::{BranchReport, Coverage, Fold, coverage, cross_validate, leave_one_out};
+pub use eval::{BranchReport, Coverage, Fold, coverage, cross_validate, cross_validate_scene, leave_one_out};
 pub use features::{FeatureSet, RIGID_OBJECTS, ZoneDistances};
 pub use learn::{LearnParams, LearnedBranch, Run, RunEnd, learn};
 pub use model::{BranchModel, BranchStep};

@@ -124,11 +124,19 @@ impl BranchPath {
             .iter()
             .enumerate()
             .filter(|(_, s)| s.macro_action == Some(branch))
-            .map(|(i, s)| {
-                let states: Vec<BranchState> = s.states.iter().map(|span| span.value).collect();
-                Self::numbered(branch, i, &states, options)
-            })
+            .map(|(i, s)| Self::of_segment(branch, i, s, options))
             .collect()
+    }
+
+    /// The path of one extracted segment, numbered `segment` in errors.
+    pub(crate) fn of_segment(
+        branch: MacroAction,
+        segment: usize,
+        s: &BranchSegment,
+        options: PathOptions,
+    ) -> Result<BranchPath> {
+        let states: Vec<BranchState> = s.states.iter().map(|span| span.value).collect();
+        Self::numbered(branch, segment, &states, options)
     }
 
     fn numbered(

@@ -5,13 +5,18 @@
 //! most held-out segments are reproduced and every state that can finish does; the
 //! indicator baseline, which knows nothing of states it was not shown, reproduces fewer and
 //! gets blocked in many states; the default horizon gives the stationary policy; and the
-//! whole evaluation gives the same report twice.
+//! whole evaluation gives the same report twice. The demonstrator puts no plate on the
+//! small shelf, so every segment is a path of the lab's scene-aware models.
 
 use hirl_branches::{
-    BranchPath, BranchReport, FeatureSet, LearnParams, LearnedBranch, PathOptions, cross_validate, learn,
+    BranchModel, BranchPath, BranchReport, FeatureSet, LearnParams, LearnedBranch, PathOptions, cross_validate,
+    cross_validate_scene, learn,
 };
 use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
-use hirl_scene::{BranchSegment, ExtractParams, MacroAction, ReadParams, Recording, Scene, Task, WorldState, extract};
+use hirl_scene::{
+    BranchSegment, ExtractParams, MacroAction, ObjectKind, ReadParams, Recording, Scene, Task, WorldState, Zone,
+    extract,
+};
 
 fn segments(scene: &Scene) -> Vec<BranchSegment> {
     let thesis = [
@@ -123,4 +128,52 @@ fn learned_branches_reproduce_most_held_out_segments() {
         serde_json::to_string(&reports).unwrap(),
         serde_json::to_string(&again).unwrap()
     );
+}
+
+#[test]
+fn the_demonstrator_keeps_to_the_surfaces_the_scene_allows() {
+    let scene = Scene::lab();
+    let segments = segments(&scene);
+    let options = PathOptions::default();
+    let sets = [FeatureSet::euclidean(&scene).unwrap()];
+    let params = LearnParams::default();
+    // every segment is a path of its branch in the lab's models (no plate on the small
+    // shelf), and their reports differ from the scene-free ones only for the plates
+    let free = cross_validate(&segments, &sets, options, &params).unwrap();
+    let lab = cross_validate_scene(&scene, &segments, &sets, options, &params).unwrap();
+    assert_eq!(free.len(), lab.len());
+    let mut plate_branches = 0;
+    for (f, l) in free.iter().zip(&lab) {
+        assert_eq!((f.branch, f.segments), (l.branch, l.segments));
+        let model = BranchModel::for_scene(l.branch, &scene).unwrap();
+        for p in model.paths(&segments, options).unwrap() {
+            assert!(p.states().iter().all(|s| model.admits(s)), "{}", l.branch_name);
+        }
+        if l.branch.kind() == ObjectKind::Plate {
+            plate_branches += 1;
+            // no plate on the small shelf: 5 placements of four plates on the table and the
+            // big shelf, 4 of three with one held, in each of the 4 zones
+            assert_eq!(l.coverage.states, 4 * (5 + 4), "{}", l.branch_name);
+        } else {
+            assert_eq!(
+                serde_json::to_string(f).unwrap(),
+                serde_json::to_string(l).unwrap(),
+                "{}",
+                l.branch_name
+            );
+        }
+        assert_eq!(l.coverage.finished, l.coverage.can_finish, "{}", l.branch_name);
+    }
+    assert!(plate_branches > 0);
+    // H22 learned in the lab never releases a plate on the small shelf
+    let h22 = MacroAction::PlateTableToShelves;
+    let model = BranchModel::for_scene(h22, &scene).unwrap();
+    let paths = model.paths(&segments, options).unwrap();
+    let learned = model.learn(&sets[0], &paths, &params).unwrap();
+    for s in model.states().iter().filter(|s| model.admits(s)) {
+        let run = learned.run(s, params.max_run_steps).unwrap();
+        if run.finished() {
+            assert_eq!(run.states.last().unwrap().zone(), Zone::BigShelf, "{s}");
+        }
+    }
 }

@@ -4,6 +4,7 @@
 //! (the resolved configuration, seed included), `report.md` (every measured number beside
 //! the figure the document reports), `metrics.json`, and figures as SVG and PNG.
 
+mod branches;
 mod four_rooms;
 mod maxent_recovery;
 mod nav;
@@ -101,6 +102,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "nav",
         about: "H3: MaxEnt IRL cost map from walking paths, leave-one-out NLL and Hausdorff distance vs baselines",
         run: nav::run,
+    },
+    Experiment {
+        name: "branches",
+        about: "H2: the six option branches, leave-one-out per branch and feature set (figure 5.1)",
+        run: branches::run,
     },
     Experiment {
         name: "planner",

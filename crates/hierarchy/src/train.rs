@@ -1,7 +1,7 @@
 //! Training every level of the hierarchy from recordings: [`TrainingSet`], [`Hierarchy`].
 
 use crate::error::{HierarchyError, Result};
-use hirl_branches::{BranchPath, FeatureSet, LearnParams as BranchParams, LearnedBranch, PathOptions};
+use hirl_branches::{BranchModel, FeatureSet, LearnParams as BranchParams, LearnedBranch, PathOptions};
 use hirl_nav::{NavModel, WayPointMatrix};
 use hirl_planner::{H1Model, Planner, PlannerParams};
 use hirl_scene::{BranchSegment, H1State, MacroAction, Scene, Sequences, Task};
@@ -123,7 +123,9 @@ impl Hierarchy {
     /// - `nav`: H3; its way-point path lengths are H2's path-length features.
     /// - `params`: the settings.
     ///
-    /// A branch without a demonstrated segment is left out: a run that needs it ends with
+    /// Each branch is the scene-aware model of H3's scene ([`BranchModel::for_scene`]: it
+    /// grasps and releases only on surfaces that take its kind). A branch without a
+    /// demonstrated segment is left out: a run that needs it ends with
     /// [`crate::EpisodeEnd::NoBranch`].
     ///
     /// # Errors
@@ -147,11 +149,13 @@ impl Hierarchy {
         let features = branch_features(nav.scene(), &way_points, params.features)?;
         let mut branches = Vec::with_capacity(MacroAction::ALL.len());
         for m in MacroAction::ALL {
-            let paths = BranchPath::from_segments(m, &data.segments, params.paths)?;
+            // the branch keeps to the surfaces of H3's scene that take its kind
+            let model = BranchModel::for_scene(m, nav.scene())?;
+            let paths = model.paths(&data.segments, params.paths)?;
             branches.push(if paths.is_empty() {
                 None
             } else {
-                Some(hirl_branches::learn(m, &features, &paths, &params.branches)?)
+                Some(model.learn(&features, &paths, &params.branches)?)
             });
         }
         Ok(Hierarchy {

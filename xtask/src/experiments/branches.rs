@@ -11,13 +11,13 @@
 //! each feature set: no features, Euclidean distances, path lengths.
 
 use super::Context;
-use crate::demos::{plan, record};
+use crate::demos::{extracted, plan};
 use crate::plot::{self, FONT_FAMILY, Figure, err};
 use anyhow::{Context as _, Result, ensure};
 use hirl_branches::{BranchModel, BranchReport, FeatureSet, LearnParams, PathOptions, ZoneDistances};
-use hirl_nav::paths::recording_paths;
-use hirl_nav::{NavModel, NavPath, Terrain, WayPointMatrix, learn_paths};
-use hirl_scene::{BranchSegment, ExtractParams, MacroAction, ReadParams, Recording, Scene, Task, Zone, extract};
+use hirl_hierarchy::learn_nav;
+use hirl_nav::{Terrain, WayPointMatrix};
+use hirl_scene::{BranchSegment, MacroAction, Scene, Sequences, Task, Zone};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use rayon::prelude::*;
@@ -106,12 +106,11 @@ impl Figure for Bars {
     }
 }
 
-/// One recording made, read back and cut into branch segments (and, for task 1, its walks).
+/// One recording made, read back and extracted.
 struct Made {
     file: String,
     task: Task,
-    segments: Vec<BranchSegment>,
-    walks: Vec<NavPath>,
+    sequences: Sequences,
 }
 
 pub(crate) fn run(ctx: &Context) -> Result<()> {
@@ -157,43 +156,36 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
 
     // the dataset, in the order of `cargo xtask demos`
     let planned = plan(&scene, ctx.seed, TASK1_RECORDINGS, PER_TASK)?;
-    let made: Vec<Made> = planned
-        .par_iter()
-        .map(|p| -> Result<Made> {
-            let (_, _, csv, _) = record(&scene, p)?;
-            let rec =
-                Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).with_context(|| p.file.clone())?;
-            let seq = extract(&scene, &rec, &ExtractParams::default()).with_context(|| p.file.clone())?;
-            let walks = if p.task == Task::TableForOne {
-                recording_paths(&scene, &terrain, &uniform, csv.as_bytes()).with_context(|| p.file.clone())?
-            } else {
-                Vec::new()
-            };
-            Ok(Made {
-                file: p.file.clone(),
-                task: p.task,
-                segments: seq.segments,
-                walks,
-            })
+    let made: Vec<Made> = extracted(&scene, &planned)?
+        .into_iter()
+        .map(|(p, seq)| Made {
+            file: p.file,
+            task: p.task,
+            sequences: seq,
         })
-        .collect::<Result<_>>()?;
-    let segments: Vec<BranchSegment> = made.iter().flat_map(|m| m.segments.iter().cloned()).collect();
-    let walks: Vec<NavPath> = made.iter().flat_map(|m| m.walks.iter().cloned()).collect();
-    let task1 = made.iter().filter(|m| m.task == Task::TableForOne).count();
-    ensure!(task1 == TASK1_RECORDINGS, "{task1} task-1 recordings");
+        .collect();
+    let segments: Vec<BranchSegment> = made.iter().flat_map(|m| m.sequences.segments.iter().cloned()).collect();
+    let task1: Vec<Sequences> = made
+        .iter()
+        .filter(|m| m.task == Task::TableForOne)
+        .map(|m| m.sequences.clone())
+        .collect();
+    ensure!(task1.len() == TASK1_RECORDINGS, "{} task-1 recordings", task1.len());
+    let mut walks = 0;
+    for s in &task1 {
+        walks += hirl_nav::paths::walking_paths(&terrain, &uniform, s)?.len();
+    }
     eprintln!(
         "{} recordings, {} branch segments; learning H3 on {} walks of the task-1 recordings ...",
         made.len(),
         segments.len(),
-        walks.len()
+        walks
     );
 
     // H3: the cost map of all task-1 recordings, as `experiment nav` learns it
     let t_nav = Instant::now();
-    let cond = hirl_nav::learn::conditioned(&scene, &uniform, &walks)?;
-    let mdp = hirl_nav::NavMdp::new(&terrain, hirl_nav::FeatureSet::Scene)?;
-    let learned_nav = learn_paths(&mdp, &cond, &nav_params)?;
-    let nav = NavModel::from_learned(Scene::lab_ron(), &learned_nav, TASK1_RECORDINGS, nav_params.horizon)?;
+    let nav = learn_nav(&scene, Scene::lab_ron(), &task1, &nav_params)?;
+    let learned_nav = nav.training();
     let matrix = nav.way_point_matrix()?;
     let uniform_matrix = WayPointMatrix::new(&scene, &uniform)?;
     let nav_s = t_nav.elapsed().as_secs_f64();
@@ -290,13 +282,13 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
             "path_length_distances_m": lengths.metres(),
             "euclidean_distances_m": euclidean.metres(),
             "nav": {
-                "walks": walks.len(),
-                "conditioned_paths": cond.len(),
+                "walks": walks,
+                "conditioned_paths": learned_nav.paths,
                 "iterations": learned_nav.iterations,
                 "converged": learned_nav.converged,
                 "train_nll_per_step": -learned_nav.log_likelihood_per_step,
             },
-            "recordings_list": made.iter().map(|m| json!({"file": m.file, "task": m.task.number(), "segments": m.segments.len()})).collect::<Vec<_>>(),
+            "recordings_list": made.iter().map(|m| json!({"file": m.file, "task": m.task.number(), "segments": m.sequences.segments.len()})).collect::<Vec<_>>(),
         }),
     )?;
 
@@ -346,7 +338,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         n = made.len(),
         segs = segments.len(),
         none = segments.iter().filter(|s| s.macro_action.is_none()).count(),
-        w = walks.len(),
+        w = walks,
         it = learned_nav.iterations,
         conv = learned_nav.converged,
         total = started.elapsed().as_secs_f64(),

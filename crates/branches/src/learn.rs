@@ -113,6 +113,19 @@ impl Run {
     }
 }
 
+/// How the weights of a [`LearnedBranch`] were fitted, as [`BranchModel::restore`] takes it
+/// back from a saved model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct FitSummary {
+    /// Whether L-BFGS met its stopping rule.
+    pub converged: bool,
+    /// Its updates.
+    pub iterations: usize,
+    /// Mean log-likelihood of the training paths at the weights (none for weights given
+    /// rather than fitted).
+    pub log_likelihood: Option<f64>,
+}
+
 /// A learned branch: its weights and the deterministic policy they give.
 #[derive(Debug, Clone)]
 pub struct LearnedBranch {
@@ -154,7 +167,7 @@ impl LearnedBranch {
         phi: &hirl_maxent::Features,
         theta: Vec<f64>,
         horizon: usize,
-        fit: Option<(bool, usize, f64)>,
+        fit: Option<FitSummary>,
     ) -> Result<LearnedBranch> {
         let soft = SoftPolicy::new(model.mdp(), phi, &theta, &MaxEntParams::new(horizon), None)?;
         let first = soft.steps_to_go(horizon);
@@ -177,7 +190,7 @@ impl LearnedBranch {
             })
             .collect();
         let (converged, iterations, log_likelihood) = match fit {
-            Some((c, i, ll)) => (c, i, Some(ll)),
+            Some(f) => (f.converged, f.iterations, f.log_likelihood),
             None => (false, 0, None),
         };
         Ok(LearnedBranch {
@@ -423,8 +436,36 @@ impl BranchModel {
             ..Lbfgs::default()
         };
         let fit = optimiser.fit(&problem, &vec![0.0; phi.n_features()])?;
-        let summary = (fit.converged, fit.iterations, fit.evaluation.log_likelihood);
+        let summary = FitSummary {
+            converged: fit.converged,
+            iterations: fit.iterations,
+            log_likelihood: Some(fit.evaluation.log_likelihood),
+        };
         LearnedBranch::with_policy(model, features, &phi, fit.theta, horizon, Some(summary))
+    }
+
+    /// A branch of this model with weights `theta` over `features` and the policy of
+    /// horizon `horizon`, as [`BranchModel::learn`] made it (`fit` says how): for reading a
+    /// saved model back.
+    ///
+    /// # Errors
+    /// A horizon of 0; weights of the wrong length or not finite ([`BranchError::MaxEnt`]).
+    pub fn restore(
+        &self,
+        features: &FeatureSet,
+        theta: &[f64],
+        horizon: usize,
+        fit: FitSummary,
+    ) -> Result<LearnedBranch> {
+        if horizon == 0 {
+            return Err(BranchError::InvalidParameter {
+                name: "horizon",
+                value: 0.0,
+                expected: "must be at least 1",
+            });
+        }
+        let phi = features.features(self)?;
+        LearnedBranch::with_policy(self.clone(), features, &phi, theta.to_vec(), horizon, Some(fit))
     }
 }
 

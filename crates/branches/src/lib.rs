@@ -94,6 +94,6 @@ pub mod paths;
 pub use error::{BranchError, Result};
 pub use eval::{BranchReport, Coverage, Fold, coverage, cross_validate, cross_validate_scene, leave_one_out};
 pub use features::{FeatureSet, RIGID_OBJECTS, ZoneDistances};
-pub use learn::{LearnParams, LearnedBranch, Run, RunEnd, learn};
+pub use learn::{FitSummary, LearnParams, LearnedBranch, Run, RunEnd, learn};
 pub use model::{BranchModel, BranchStep};
 pub use paths::{BranchPath, PathOptions};

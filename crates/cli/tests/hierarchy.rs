@@ -142,3 +142,78 @@ fn bad_input_gives_one_error_line_naming_what_is_wrong() {
         &["at least 2 recordings"],
     );
 }
+
+#[test]
+fn a_trained_model_file_runs_as_the_model_trained_in_place() {
+    let (dir, nav) = setup("saved", Task::TableForOne, 30..35);
+    let (d, n) = (dir.to_str().unwrap(), nav.to_str().unwrap());
+    let out = scratch_dir().join("saved_model.ron");
+    let o = out.to_str().unwrap();
+    let summary = run_ok(&[
+        "hierarchy",
+        "train",
+        "--recordings",
+        d,
+        "--nav",
+        n,
+        "--task",
+        "1",
+        "--out",
+        o,
+    ]);
+    assert_eq!(summary["task"], 1);
+    assert_eq!(summary["h1"]["demonstrations"], 5);
+    assert_eq!(summary["h2"].as_array().unwrap().len(), 6);
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("// hirl-hierarchy model"));
+    for state in [
+        "2,2,2,2,1,1,1,1,1,1,2",
+        "0,0,0,0,0,0,0,0,0,0,0",
+        "0,0,0,0,1,1,1,1,1,0,1",
+    ] {
+        let saved = run_ok(&["hierarchy", "run", "--model", o, "--state", state]);
+        let fresh = run_ok(&[
+            "hierarchy",
+            "run",
+            "--recordings",
+            d,
+            "--nav",
+            n,
+            "--task",
+            "1",
+            "--state",
+            state,
+        ]);
+        assert_eq!(saved, fresh, "from {state}");
+    }
+    check_error(
+        &[
+            "hierarchy",
+            "run",
+            "--model",
+            o,
+            "--task",
+            "1",
+            "--state",
+            "2,2,2,2,1,1,1,1,1,1,2",
+        ],
+        &["--model", "--task"],
+    );
+    check_error(
+        &["hierarchy", "run", "--state", "2,2,2,2,1,1,1,1,1,1,2"],
+        &["give --model FILE"],
+    );
+    let broken = scratch_dir().join("broken_model.ron");
+    std::fs::write(&broken, text.replacen("version: 1", "version: 9", 1)).unwrap();
+    check_error(
+        &[
+            "hierarchy",
+            "run",
+            "--model",
+            broken.to_str().unwrap(),
+            "--state",
+            "2,2,2,2,1,1,1,1,1,1,2",
+        ],
+        &["broken_model.ron", "version 9"],
+    );
+}

@@ -51,6 +51,44 @@ pub enum HierarchyError {
         #[source]
         source: Box<HierarchyError>,
     },
+    /// A syntax error in a saved model.
+    #[error("line {line}, column {column}: {message}")]
+    ModelSyntax {
+        /// Line, from 1.
+        line: usize,
+        /// Column, from 1.
+        column: usize,
+        /// What the reader expected.
+        message: String,
+    },
+    /// A file of another format.
+    #[error("format {found:?}: expected {expected:?} (a saved hierarchy)")]
+    ModelFormat {
+        /// The format found.
+        found: String,
+        /// The format expected.
+        expected: &'static str,
+    },
+    /// A saved model of another version.
+    #[error("version {found}: this build reads version {expected} of the saved hierarchy")]
+    ModelVersion {
+        /// The version found.
+        found: u32,
+        /// The version this build reads.
+        expected: u32,
+    },
+    /// A saved model whose contents do not fit the levels of this build.
+    #[error("the saved model does not fit: {what}")]
+    ModelMismatch {
+        /// What does not fit.
+        what: String,
+    },
+    /// The RON writer failed.
+    #[error("cannot write the model: {message}")]
+    Encode {
+        /// Its message.
+        message: String,
+    },
     /// A run started from a state with an object in the hand (H1 decides only between
     /// macro actions).
     #[error("the initial state {state} has an object in the hand: H1 starts with nothing held")]

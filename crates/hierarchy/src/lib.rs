@@ -13,6 +13,9 @@
 //!   an [`Episode`] of macro actions, branch actions, world states and planned walks.
 //! - [`Hierarchy::compare`], [`leave_one_out`]: a run beside the recording it starts from
 //!   (§5.2), and the whole model's leave-one-out over recordings.
+//! - [`Hierarchy::to_ron`], [`Hierarchy::from_ron`]: the trained model saved as a
+//!   versioned RON file (format [`HIERARCHY_FORMAT`], version [`HIERARCHY_VERSION`]) that
+//!   holds every level's weights and H3's scene.
 //!
 //! ```
 //! use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
@@ -54,10 +57,12 @@
 
 mod error;
 mod eval;
+mod file;
 mod run;
 mod train;
 
 pub use error::{HierarchyError, Result};
 pub use eval::{Comparison, HierarchyLoo, learn_nav, leave_one_out, walk_length_m};
+pub use file::{HIERARCHY_FORMAT, HIERARCHY_VERSION};
 pub use run::{BranchStep, Episode, EpisodeEnd, MacroStep, Walk};
 pub use train::{BranchFeatures, Hierarchy, HierarchyParams, TrainingSet};

@@ -8,7 +8,7 @@ use hirl_scene::{BranchSegment, H1State, MacroAction, Scene, Sequences, Task};
 use serde::Serialize;
 
 /// Which features H2 learns its rewards over (thesis §4.3.5, figure 5.1).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BranchFeatures {
     /// One indicator per state: a reward table, no features.

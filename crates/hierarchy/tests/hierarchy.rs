@@ -191,3 +191,67 @@ fn bad_input_is_refused_with_what_is_wrong() {
     let e = Hierarchy::train(Task::TableForOne, &TrainingSet::from_recordings(&recs), nav(), &bad).unwrap_err();
     assert!(e.to_string().contains("max_macro_actions"), "{e}");
 }
+
+#[test]
+fn a_saved_model_reads_back_to_the_same_runs_and_bad_files_are_refused() {
+    let recs = recordings(Task::TableForOne, 0..6);
+    let others = recordings(Task::ClearTable, 100..102);
+    let data = TrainingSet::from_recordings(&recs).with_segments_of(&others);
+    for features in [
+        hirl_hierarchy::BranchFeatures::PathLength,
+        hirl_hierarchy::BranchFeatures::Euclidean,
+        hirl_hierarchy::BranchFeatures::None,
+    ] {
+        let params = HierarchyParams {
+            features,
+            ..HierarchyParams::default()
+        };
+        let model = Hierarchy::train(Task::TableForOne, &data, nav(), &params).unwrap();
+        let text = model.to_ron().unwrap();
+        let back = Hierarchy::from_ron(&text).unwrap();
+        assert_eq!(back.to_ron().unwrap(), text, "{features:?}: the file is a fixed point");
+        assert_eq!(back.params(), model.params());
+        for h in H1State::all() {
+            let mut locations = [Location::BigShelf; 10];
+            for (k, first) in [(0usize, 0usize), (1, 4), (2, 8)] {
+                for i in 0..usize::from(h.values()[2 * k]) {
+                    locations[first + i] = Location::Table;
+                }
+            }
+            let initial = WorldState::new(locations, hirl_scene::Zone::SmallShelf).unwrap();
+            assert_eq!(
+                back.run(initial).unwrap(),
+                model.run(initial).unwrap(),
+                "{features:?} from {initial}"
+            );
+        }
+    }
+    let text = Hierarchy::train(Task::TableForOne, &data, nav(), &HierarchyParams::default())
+        .unwrap()
+        .to_ron()
+        .unwrap();
+    let check = |bad: String, fragment: &str| {
+        assert!(bad != text, "the edit for {fragment:?} changed nothing");
+        let e = Hierarchy::from_ron(&bad).map_or_else(|e| e.to_string(), |_| "accepted".to_owned());
+        assert!(e.contains(fragment), "{fragment:?}: {e}");
+    };
+    check(text.replacen("version: 1", "version: 7", 1), "version 7");
+    check(
+        text.replacen("\"hirl-hierarchy\"", "\"hirl-nav-model\"", 1),
+        "expected \"hirl-hierarchy\"",
+    );
+    check(text.replacen("\"step\"", "\"steps\"", 1), "h1: feature 0 is \"steps\"");
+    check(
+        text.replacen("task: 1,", "task: 1, colour: 2,", 1),
+        "line 5, column 14: Unexpected field named `colour`",
+    );
+    check(text.replacen("h1_horizon: 30", "h1_horizon: 0", 1), "horizon");
+    check(
+        text.replacen("branch: CupTableToShelves", "branch: Nothing", 1),
+        "Unexpected variant named `Nothing` in enum `MacroAction`",
+    );
+    check(
+        text.replacen("branch: PlateTableToShelves", "branch: CupTableToShelves", 1),
+        "branch H21 listed twice",
+    );
+}

@@ -58,6 +58,10 @@ struct ModelSpec {
 
 /// Learned weights, the scene they were learned on, and its cost map.
 ///
+/// It serializes as the document of its model file (format, version, features, weights,
+/// training, scene), so that other files can hold it (a saved hierarchy does);
+/// deserializing checks it as [`NavModel::from_ron`] does.
+///
 /// # Example
 /// ```
 /// use hirl_nav::{NavModel, Training};
@@ -215,6 +219,22 @@ impl NavModel {
             });
         }
         let spec: ModelSpec = ron::from_str(text).map_err(syntax)?;
+        Self::from_spec(spec)
+    }
+
+    fn from_spec(spec: ModelSpec) -> Result<NavModel> {
+        if spec.format != MODEL_FORMAT {
+            return Err(NavError::ModelFormat {
+                found: spec.format,
+                expected: MODEL_FORMAT,
+            });
+        }
+        if spec.version != MODEL_VERSION {
+            return Err(NavError::ModelVersion {
+                found: spec.version,
+                expected: MODEL_VERSION,
+            });
+        }
         let scene = Scene::try_from(spec.scene.clone())?;
         Self::build(spec, scene)
     }
@@ -276,6 +296,19 @@ impl NavModel {
     /// As [`WayPointMatrix::new`].
     pub fn way_point_matrix(&self) -> Result<WayPointMatrix> {
         WayPointMatrix::new(&self.scene, &self.cost_map)
+    }
+}
+
+impl Serialize for NavModel {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        self.spec.serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for NavModel {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let spec = ModelSpec::deserialize(deserializer)?;
+        NavModel::from_spec(spec).map_err(serde::de::Error::custom)
     }
 }
 

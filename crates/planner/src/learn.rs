@@ -135,6 +135,19 @@ pub struct Run {
     pub outcome: Outcome,
 }
 
+/// The figures of a planner's fit (see the fields of [`Planner`]).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PlannerFit {
+    /// Log-likelihood per decision of the training demonstrations.
+    pub log_likelihood_per_decision: f64,
+    /// L-BFGS updates taken.
+    pub iterations: usize,
+    /// Whether a stopping rule was met.
+    pub converged: bool,
+    /// Number of training demonstrations.
+    pub n_demonstrations: usize,
+}
+
 /// A learned H1 planner: the MaxEnt weights of the state rewards and the soft-optimal
 /// policy with [`PlannerParams::horizon`] steps to go.
 #[derive(Debug, Clone)]
@@ -240,6 +253,37 @@ impl Planner {
             converged: fit.converged,
             n_demonstrations: demos.len(),
         })
+    }
+
+    /// A planner of `model` with weights `theta`, as [`Planner::learn`] made it (the fit's
+    /// figures as recorded): for reading a saved model back. The policy is recomputed from
+    /// the weights with `params.horizon` steps to go.
+    ///
+    /// # Errors
+    /// Invalid settings; weights of the wrong length or not finite.
+    pub fn from_weights(model: &H1Model, theta: Vec<f64>, params: &PlannerParams, fit: PlannerFit) -> Result<Planner> {
+        params.check()?;
+        let mp = MaxEntParams::new(params.horizon).l2(params.l2);
+        let soft = SoftPolicy::new(model.mdp(), model.features(), &theta, &mp, None)?;
+        Ok(Planner {
+            model: model.clone(),
+            policy: soft.steps_to_go(params.horizon).clone(),
+            theta,
+            log_likelihood_per_decision: fit.log_likelihood_per_decision,
+            iterations: fit.iterations,
+            converged: fit.converged,
+            n_demonstrations: fit.n_demonstrations,
+        })
+    }
+
+    /// The figures of its fit, as [`Planner::from_weights`] takes them back.
+    pub fn fit(&self) -> PlannerFit {
+        PlannerFit {
+            log_likelihood_per_decision: self.log_likelihood_per_decision,
+            iterations: self.iterations,
+            converged: self.converged,
+            n_demonstrations: self.n_demonstrations,
+        }
     }
 
     /// The model it plans on.

@@ -70,7 +70,7 @@ mod model;
 
 pub use error::{PlannerError, Result};
 pub use eval::{Fold, LeaveOneOut, leave_one_out};
-pub use learn::{Outcome, Planner, PlannerParams, Run, macro_actions};
+pub use learn::{Outcome, Planner, PlannerFit, PlannerParams, Run, macro_actions};
 pub use model::{H1Features, H1Model};
 
 pub use hirl_scene::{H1State, MacroAction};

@@ -6,7 +6,7 @@ use hirl_mdp::{DeterministicMdp, StateId};
 use hirl_scene::{H1State, MacroAction, Task};
 
 /// The features of an [`H1Model`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum H1Features {
     /// A cost of −1 per macro action, then one indicator per non-goal state (the default).

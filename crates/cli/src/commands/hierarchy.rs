@@ -2,9 +2,13 @@
 //! model written by `hirl nav learn` — run from an initial world state, or evaluated by
 //! leave-one-out over the recordings.
 //!
-//! - `hirl hierarchy run --recordings DIR --nav nav.ron --task N --state S` prints the run:
-//!   `{"task", "initial", "end", "reached_goal", "macro_actions", "walked_m", "final_state",
-//!   "episode"}` (the episode with every branch action, world state and planned walk).
+//! - `hirl hierarchy train --recordings DIR --nav nav.ron --task N --out model.ron` trains H1
+//!   and H2 and writes the whole model (versioned RON, through a temporary file and a
+//!   rename); prints a JSON summary.
+//! - `hirl hierarchy run --recordings DIR --nav nav.ron --task N --state S`, or `hirl
+//!   hierarchy run --model model.ron --state S`, prints the run: `{"task", "initial", "end",
+//!   "reached_goal", "macro_actions", "walked_m", "final_state", "episode"}` (the episode
+//!   with every branch action, world state and planned walk).
 //! - `hirl hierarchy evaluate --recordings DIR --nav nav.ron --task N` prints the
 //!   leave-one-out of `hirl_hierarchy::leave_one_out`, each fold named by its file.
 //!
@@ -13,7 +17,7 @@
 //! `--segments DIR2` (recordings of any task) when given. They are read with the scene of
 //! the H3 model.
 
-use super::nav::recording_files;
+use super::nav::{output_target, recording_files, write_atomic};
 use crate::io::{print_json, read_text};
 use anyhow::{Context, Result, bail};
 use hirl_hierarchy::{BranchFeatures, Hierarchy, HierarchyParams, TrainingSet, leave_one_out};
@@ -31,7 +35,10 @@ pub(crate) struct Args {
 
 #[derive(Debug, clap::Subcommand)]
 enum HierarchyCommand {
-    /// Train H1 and H2 on the recordings and run the model from an initial world state.
+    /// Train H1 and H2 on the recordings and write the whole model.
+    Train(TrainArgs),
+    /// Run the model (trained here from recordings, or read with --model) from an initial
+    /// world state.
     Run(RunArgs),
     /// Leave-one-out over the recordings: train without each, run from its initial state,
     /// compare.
@@ -58,11 +65,37 @@ struct Common {
     segments: Option<PathBuf>,
 }
 
-/// Arguments of `hirl hierarchy run`.
+/// Arguments of `hirl hierarchy train`.
 #[derive(Debug, clap::Args)]
-struct RunArgs {
+struct TrainArgs {
     #[command(flatten)]
     common: Common,
+    /// Where to write the model (RON).
+    #[arg(long, value_name = "FILE")]
+    out: PathBuf,
+}
+
+/// Arguments of `hirl hierarchy run`: a saved model, or what to train one from.
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// A model written by `hirl hierarchy train` (instead of --recordings, --nav, --task).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["recordings", "nav", "task", "segments"])]
+    model: Option<PathBuf>,
+    /// Folder of recordings of the task.
+    #[arg(long, value_name = "DIR")]
+    recordings: Option<PathBuf>,
+    /// The H3 model written by `hirl nav learn`.
+    #[arg(long, value_name = "FILE")]
+    nav: Option<PathBuf>,
+    /// The task of table 4.1, 1..=16.
+    #[arg(long, value_name = "N")]
+    task: Option<u8>,
+    /// H2's features (when training).
+    #[arg(long, value_enum, default_value_t = Features::PathLength)]
+    features: Features,
+    /// A folder of recordings of any task whose branch segments H2 also learns from.
+    #[arg(long, value_name = "DIR")]
+    segments: Option<PathBuf>,
     /// The initial world state, the thesis's 11 values, e.g. `2,2,2,2,1,1,1,1,1,1,2`.
     #[arg(long, value_name = "S")]
     state: String,
@@ -90,6 +123,7 @@ impl From<Features> for BranchFeatures {
 
 pub(crate) fn run(args: &Args) -> Result<()> {
     match &args.command {
+        HierarchyCommand::Train(a) => train(a),
         HierarchyCommand::Run(a) => run_model(a),
         HierarchyCommand::Evaluate(a) => evaluate(a),
     }
@@ -155,17 +189,57 @@ fn name_recording(e: hirl_hierarchy::HierarchyError, names: &[String]) -> anyhow
     }
 }
 
+/// The model of `c`, trained.
+fn trained(c: &Common) -> Result<Hierarchy> {
+    let inp = inputs(c)?;
+    let data = TrainingSet::from_recordings(&inp.recordings).with_segments_of(&inp.extra);
+    Hierarchy::train(inp.task, &data, inp.nav, &inp.params).map_err(|e| name_recording(e, &inp.names))
+}
+
+fn train(args: &TrainArgs) -> Result<()> {
+    let target = output_target(&args.out)?;
+    let model = trained(&args.common)?;
+    write_atomic(&target, model.to_ron()?.as_bytes())?;
+    let planner = model.planner();
+    let branches: Vec<_> = hirl_scene::MacroAction::ALL
+        .iter()
+        .map(|m| match model.branch(*m) {
+            Some(b) => json!({"branch": m.branch_name(), "trained": true, "iterations": b.iterations(), "converged": b.converged()}),
+            None => json!({"branch": m.branch_name(), "trained": false}),
+        })
+        .collect();
+    print_json(&json!({
+        "task": model.task().number(),
+        "h1": {
+            "demonstrations": planner.n_demonstrations,
+            "iterations": planner.iterations,
+            "converged": planner.converged,
+            "log_likelihood_per_decision": planner.log_likelihood_per_decision,
+        },
+        "h2": branches,
+        "out": args.out.display().to_string(),
+    }))
+}
+
 fn run_model(args: &RunArgs) -> Result<()> {
     let initial: WorldState = args
         .state
         .parse()
         .with_context(|| format!("--state {:?}", args.state))?;
-    let inp = inputs(&args.common)?;
-    let data = TrainingSet::from_recordings(&inp.recordings).with_segments_of(&inp.extra);
-    let model = Hierarchy::train(inp.task, &data, inp.nav, &inp.params).map_err(|e| name_recording(e, &inp.names))?;
+    let model = match (&args.model, &args.recordings, &args.nav, args.task) {
+        (Some(path), ..) => Hierarchy::from_ron(&read_text(path)?).with_context(|| path.display().to_string())?,
+        (None, Some(recordings), Some(nav), Some(task)) => trained(&Common {
+            recordings: recordings.clone(),
+            nav: nav.clone(),
+            task,
+            features: args.features,
+            segments: args.segments.clone(),
+        })?,
+        _ => bail!("give --model FILE, or --recordings DIR, --nav FILE and --task N"),
+    };
     let episode = model.run(initial).with_context(|| format!("--state {}", args.state))?;
     print_json(&json!({
-        "task": inp.task.number(),
+        "task": model.task().number(),
         "initial": episode.initial,
         "end": episode.end,
         "reached_goal": episode.reached_goal(),

@@ -173,7 +173,7 @@ fn learn(args: &LearnArgs) -> Result<()> {
 /// is then replaced, the link kept), and an existing path that is not a regular file (a
 /// folder, a device, a FIFO, a socket) is refused, since the rename that writes the model
 /// would replace it.
-fn output_target(path: &Path) -> Result<PathBuf> {
+pub(crate) fn output_target(path: &Path) -> Result<PathBuf> {
     let Ok(meta) = std::fs::symlink_metadata(path) else {
         return Ok(path.to_path_buf());
     };
@@ -195,7 +195,7 @@ fn output_target(path: &Path) -> Result<PathBuf> {
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename, so
 /// that `path` is never seen half-written.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),

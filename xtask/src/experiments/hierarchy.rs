@@ -103,6 +103,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     // the model of all data, run from every task-1 recording's initial state (§5.2)
     let data = TrainingSet::from_recordings(&task1).with_segments_of(&others1);
     let model = Hierarchy::train(Task::TableForOne, &data, nav.clone(), &params)?;
+    ctx.write_text("hierarchy.ron", &model.to_ron()?)?;
     let comparisons = task1.iter().map(|r| model.compare(r)).collect::<Result<Vec<_>, _>>()?;
     let n1 = comparisons.len() as f64;
     let all_reached = comparisons.iter().filter(|c| c.reached_goal).count();

@@ -217,3 +217,28 @@ fn a_trained_model_file_runs_as_the_model_trained_in_place() {
         &["broken_model.ron", "version 9"],
     );
 }
+
+#[test]
+fn a_segment_the_scene_forbids_is_named_by_its_file() {
+    // an H3 model whose scene lets no cup onto the small shelf, and recordings in which
+    // cups are there: the first recording at fault is named by its file
+    let (dir, nav) = setup("forbid", Task::TableForOne, 40..44);
+    let text = std::fs::read_to_string(&nav).unwrap();
+    let forbidding = text.replacen("accepts: Some([Cup, JugBowl])", "accepts: Some([JugBowl])", 1);
+    assert!(forbidding != text);
+    let nav2 = scratch_dir().join("forbid_nav2.ron");
+    std::fs::write(&nav2, forbidding).unwrap();
+    let args = [
+        "hierarchy",
+        "run",
+        "--recordings",
+        dir.to_str().unwrap(),
+        "--nav",
+        nav2.to_str().unwrap(),
+        "--task",
+        "1",
+        "--state",
+        "2,2,2,2,1,1,1,1,1,1,2",
+    ];
+    check_error(&args, &["forbid/r4", ".csv: H2: H2", "cups it does not take"]);
+}

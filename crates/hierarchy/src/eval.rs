@@ -111,8 +111,10 @@ pub struct HierarchyLoo {
 /// throughout (its own leave-one-out is [`hirl_nav::leave_one_out`]).
 ///
 /// # Errors
-/// Fewer than two recordings ([`HierarchyError::TooFewRecordings`]); errors of training or
-/// running, naming the recording.
+/// Fewer than two recordings ([`HierarchyError::TooFewRecordings`]); a recording whose H1
+/// sequence is not a plan to the goal or whose segments H2 cannot read, checked before any
+/// fold ([`HierarchyError::Recording`]: `recordings` numbered first, then `extra`); errors
+/// of training or running a fold, naming the held-out recording.
 pub fn leave_one_out(
     task: Task,
     recordings: &[Sequences],
@@ -135,6 +137,20 @@ pub fn leave_one_out(
             recording: i,
             source: Box::new(e.into()),
         })?;
+    }
+    // and every recording's segments, the task's recordings numbered first, then `extra`
+    let all = TrainingSet::from_recordings(recordings).with_segments_of(extra);
+    let scene = nav.scene();
+    for m in MacroAction::ALL {
+        let branch = hirl_branches::BranchModel::for_scene(m, scene)?;
+        for (i, segments) in all.segments.iter().enumerate() {
+            branch
+                .paths(segments, params.paths)
+                .map_err(|e| HierarchyError::Recording {
+                    recording: i,
+                    source: Box::new(e.into()),
+                })?;
+        }
     }
     let mut folds = Vec::with_capacity(recordings.len());
     for i in 0..recordings.len() {

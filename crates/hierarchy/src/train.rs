@@ -78,8 +78,10 @@ impl HierarchyParams {
 pub struct TrainingSet {
     /// One H1 sequence per recording of the task.
     pub h1: Vec<Vec<H1State>>,
-    /// Branch segments.
-    pub segments: Vec<BranchSegment>,
+    /// The branch segments of each recording: the task's recordings first, in the order of
+    /// `h1`, then those of [`TrainingSet::with_segments_of`]. Errors name a recording by
+    /// its index here.
+    pub segments: Vec<Vec<BranchSegment>>,
 }
 
 impl TrainingSet {
@@ -90,14 +92,13 @@ impl TrainingSet {
                 .iter()
                 .map(|r| r.h1.iter().map(|s| s.value).collect())
                 .collect(),
-            segments: recordings.iter().flat_map(|r| r.segments.iter().cloned()).collect(),
+            segments: recordings.iter().map(|r| r.segments.clone()).collect(),
         }
     }
 
     /// Adds the segments of recordings of other tasks, for H2 only.
     pub fn with_segments_of(mut self, recordings: &[Sequences]) -> TrainingSet {
-        self.segments
-            .extend(recordings.iter().flat_map(|r| r.segments.iter().cloned()));
+        self.segments.extend(recordings.iter().map(|r| r.segments.clone()));
         self
     }
 }
@@ -130,8 +131,9 @@ impl Hierarchy {
     ///
     /// # Errors
     /// Invalid settings; [`HierarchyError::NoRecordings`]; a recording's H1 sequence that
-    /// is not a plan to the goal ([`HierarchyError::Recording`] naming it); segments that
-    /// H2 cannot read; errors of learning.
+    /// is not a plan to the goal, or segments that H2 cannot read
+    /// ([`HierarchyError::Recording`] naming the recording, by its index in `data`); errors
+    /// of learning.
     pub fn train(task: Task, data: &TrainingSet, nav: NavModel, params: &HierarchyParams) -> Result<Hierarchy> {
         params.check()?;
         if data.h1.is_empty() {
@@ -151,7 +153,17 @@ impl Hierarchy {
         for m in MacroAction::ALL {
             // the branch keeps to the surfaces of H3's scene that take its kind
             let model = BranchModel::for_scene(m, nav.scene())?;
-            let paths = model.paths(&data.segments, params.paths)?;
+            let mut paths = Vec::new();
+            for (recording, segments) in data.segments.iter().enumerate() {
+                paths.extend(
+                    model
+                        .paths(segments, params.paths)
+                        .map_err(|e| HierarchyError::Recording {
+                            recording,
+                            source: Box::new(e.into()),
+                        })?,
+                );
+            }
             branches.push(if paths.is_empty() {
                 None
             } else {

@@ -147,7 +147,9 @@ fn a_macro_action_without_demonstrations_ends_the_run_at_its_branch() {
     // anything away, so a start with a laden table cannot be cleared
     let recs = recordings(Task::TableForOne, 0..6);
     let mut data = TrainingSet::from_recordings(&recs);
-    data.segments.retain(|s| s.macro_action.is_some_and(|m| m.to_table()));
+    for segments in &mut data.segments {
+        segments.retain(|s| s.macro_action.is_some_and(|m| m.to_table()));
+    }
     let model = Hierarchy::train(Task::TableForOne, &data, nav(), &HierarchyParams::default()).unwrap();
     let laden: WorldState = "0,0,0,0,0,0,0,0,0,0,0".parse().unwrap();
     let e = model.run(laden).unwrap();

@@ -150,6 +150,7 @@ fn extract(scene: &Scene, rec: &Recording) -> Result<Sequences> {
 struct Inputs {
     task: Task,
     nav: NavModel,
+    /// File names of `--recordings`, then of `--segments`: the numbering of training errors.
     names: Vec<String>,
     recordings: Vec<Sequences>,
     extra: Vec<Sequences>,
@@ -159,9 +160,14 @@ struct Inputs {
 fn inputs(c: &Common) -> Result<Inputs> {
     let task = Task::from_number(c.task).with_context(|| format!("--task {}", c.task))?;
     let nav = NavModel::from_ron(&read_text(&c.nav)?).with_context(|| c.nav.display().to_string())?;
-    let (names, recordings) = read_folder(nav.scene(), &c.recordings)?;
+    let (mut names, recordings) = read_folder(nav.scene(), &c.recordings)?;
     let extra = match &c.segments {
-        Some(dir) => read_folder(nav.scene(), dir)?.1,
+        Some(dir) => {
+            let (extra_names, extra) = read_folder(nav.scene(), dir)?;
+            // errors number the recordings of --recordings first, then those of --segments
+            names.extend(extra_names);
+            extra
+        }
         None => Vec::new(),
     };
     let params = HierarchyParams {
@@ -269,7 +275,7 @@ fn evaluate(c: &Common) -> Result<()> {
         .collect();
     print_json(&json!({
         "task": inp.task.number(),
-        "recordings": inp.names.len(),
+        "recordings": inp.recordings.len(),
         "reached_goal": loo.reached_goal,
         "same_macro_sequence": loo.same_macro_sequence,
         "macro_similarity": loo.macro_similarity,

@@ -20,6 +20,20 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// Recordings of task 1 in the default dataset (the thesis's 21 demonstrations of "setting
+/// table for one person").
+pub(crate) const TASK1_RECORDINGS: usize = 21;
+/// Recordings of each other task in the default dataset.
+pub(crate) const PER_TASK: usize = 5;
+/// The tasks whose goal H1 expresses exactly (table counts), in table 4.1 order.
+pub(crate) const H1_TASKS: [Task; 5] = [
+    Task::TableForOne,
+    Task::TableForTwo,
+    Task::TableForThree,
+    Task::TableForFour,
+    Task::ClearTable,
+];
+
 /// Arguments of `demos`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
@@ -30,10 +44,10 @@ pub(crate) struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Recordings of task 1.
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, default_value_t = TASK1_RECORDINGS)]
     task1: usize,
     /// Recordings of each of tasks 2–16 (at least 5).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = PER_TASK)]
     per_task: usize,
     /// Rewrite the small recordings of fixtures/recordings/ instead of a dataset.
     #[arg(long)]

@@ -11,7 +11,7 @@
 //! each feature set: no features, Euclidean distances, path lengths.
 
 use super::Context;
-use crate::demos::{extracted, plan};
+use crate::demos::{PER_TASK, TASK1_RECORDINGS, extracted, plan};
 use crate::plot::{self, FONT_FAMILY, Figure, err};
 use anyhow::{Context as _, Result, ensure};
 use hirl_branches::{BranchModel, BranchReport, FeatureSet, LearnParams, PathOptions, ZoneDistances};
@@ -25,10 +25,6 @@ use serde_json::json;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-/// Task-1 recordings, as in the thesis (21 demonstrations of "setting table for one person").
-const TASK1_RECORDINGS: usize = 21;
-/// Recordings per other task.
-const PER_TASK: usize = 5;
 /// The feature sets, in the order of figure 5.1's bars.
 const SET_NAMES: [&str; 3] = ["none", "euclidean", "path_length"];
 /// Their labels.

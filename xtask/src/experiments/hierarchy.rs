@@ -4,7 +4,7 @@
 
 use super::Context;
 use super::nav::{MapFigure, range};
-use crate::demos::{extracted, plan};
+use crate::demos::{H1_TASKS, PER_TASK, TASK1_RECORDINGS, extracted, plan};
 use crate::plot;
 use anyhow::Result;
 use hirl_hierarchy::{BranchFeatures, Episode, Hierarchy, HierarchyParams, TrainingSet, learn_nav, leave_one_out};
@@ -14,16 +14,6 @@ use plotters::prelude::RGBColor;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::time::Instant;
-
-const TASK1_RECORDINGS: usize = 21;
-const PER_TASK: usize = 5;
-const TASKS: [Task; 5] = [
-    Task::TableForOne,
-    Task::TableForTwo,
-    Task::TableForThree,
-    Task::TableForFour,
-    Task::ClearTable,
-];
 
 fn centres(cells: &[Cell], cell_m: f64) -> Vec<Point> {
     cells
@@ -128,7 +118,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         loo_rows.push((features, loo));
     }
     let mut other_tasks = Vec::new();
-    for task in &TASKS[1..] {
+    for task in &H1_TASKS[1..] {
         let loo = leave_one_out(*task, &of_task(*task), &not_of_task(*task), &nav, &params)?;
         other_tasks.push((*task, loo));
     }

@@ -10,7 +10,7 @@
 //! (figure 5.2) and a planned path across the room (figure 4.3).
 
 use super::Context;
-use crate::demos::{plan, record};
+use crate::demos::{TASK1_RECORDINGS as RECORDINGS, plan, record};
 use crate::plot::{self, FONT_FAMILY, Figure, err};
 use anyhow::{Context as _, Result};
 use hirl_nav::paths::recording_paths;
@@ -21,9 +21,6 @@ use plotters::prelude::*;
 use rayon::prelude::*;
 use serde_json::json;
 use std::time::Instant;
-
-/// Recordings of task 1, as many as the thesis had.
-const RECORDINGS: usize = 21;
 
 /// A heat map of one value per cell (obstacles dark) with polylines over it.
 pub(super) struct MapFigure<'a> {

@@ -2,26 +2,13 @@
 //! of the synthetic recordings and scored by leave-one-out (thesis §5.1).
 
 use super::Context;
-use crate::demos::{extracted, plan};
+use crate::demos::{H1_TASKS, PER_TASK, TASK1_RECORDINGS, extracted, plan};
 use anyhow::{Context as _, Result};
 use hirl_planner::{H1Features, H1Model, LeaveOneOut, Outcome, Planner, PlannerParams, leave_one_out};
 use hirl_scene::{H1State, Scene, Task};
 use serde_json::json;
 use std::fmt::Write as _;
 use std::time::Instant;
-
-/// Task-1 recordings, as in the thesis (21 demonstrations of "setting table for one person").
-const TASK1_RECORDINGS: usize = 21;
-/// Recordings per other task in the dataset.
-const PER_TASK: usize = 5;
-/// Tasks whose goal H1 expresses exactly.
-const TASKS: [Task; 5] = [
-    Task::TableForOne,
-    Task::TableForTwo,
-    Task::TableForThree,
-    Task::TableForFour,
-    Task::ClearTable,
-];
 
 pub(crate) fn run(ctx: &Context) -> Result<()> {
     let started = Instant::now();
@@ -32,7 +19,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         &json!({
             "seed": ctx.seed,
             "dataset": format!("cargo xtask demos --seed {} (task 1: {TASK1_RECORDINGS} recordings; tasks 2-5: {PER_TASK} each)", ctx.seed),
-            "tasks": TASKS.map(|t| t.number()),
+            "tasks": H1_TASKS.map(|t| t.number()),
             "learn": {
                 "horizon": params.horizon,
                 "max_iterations": params.max_iterations,
@@ -46,7 +33,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
     )?;
     let planned: Vec<_> = plan(&scene, ctx.seed, TASK1_RECORDINGS, PER_TASK)?
         .into_iter()
-        .filter(|p| TASKS.contains(&p.task))
+        .filter(|p| H1_TASKS.contains(&p.task))
         .collect();
     // every recording made, written as the dataset would be, read back and extracted
     let sequences: Vec<(Task, String, Vec<H1State>)> = extracted(&scene, &planned)?
@@ -89,7 +76,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
         )?;
         writeln!(report, "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")?;
         let mut per_task = Vec::new();
-        for task in TASKS {
+        for task in H1_TASKS {
             let model = H1Model::with_features(&task.goal().h1_states(), kind)?;
             let demos: Vec<(String, Vec<H1State>)> = sequences
                 .iter()

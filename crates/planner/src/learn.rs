@@ -3,7 +3,7 @@
 use crate::error::{PlannerError, Result};
 use crate::model::H1Model;
 use hirl_maxent::{Demonstration, Lbfgs, MaxEntParams, MaxEntProblem, SoftPolicy, Stopping};
-use hirl_mdp::{ActionId, StateId, StochasticPolicy};
+use hirl_mdp::StochasticPolicy;
 use hirl_scene::{H1State, MacroAction};
 
 /// Settings of H1 learning, checked by [`PlannerParams::check`] before any work.
@@ -379,10 +379,5 @@ impl Planner {
             .zip(actions)
             .map(|(s, m)| self.probability(*s, *m).ln())
             .collect()
-    }
-
-    /// The state id and action id of a decision, for the core's policies.
-    pub fn ids(s: H1State, m: MacroAction) -> (StateId, ActionId) {
-        (s.to_id(), m.action_id())
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::error::{PlannerError, Result};
 use hirl_maxent::Features;
-use hirl_mdp::{DeterministicMdp, StateId};
+use hirl_mdp::DeterministicMdp;
 use hirl_scene::{H1State, MacroAction, Task};
 
 /// The features of an [`H1Model`].
@@ -170,11 +170,6 @@ impl H1Model {
     /// `j`-th; `j` without the step cost).
     pub fn feature_states(&self) -> Vec<H1State> {
         H1State::all().filter(|s| !self.is_goal(*s)).collect()
-    }
-
-    /// The dense id of a state (for hirl-mdp and hirl-maxent).
-    pub fn state_id(s: H1State) -> StateId {
-        s.to_id()
     }
 }
 

@@ -49,9 +49,9 @@
 //!
 //! The branch state counts objects without their colours, so a grasp must choose which
 //! object of the kind to take: the first in world-state order on the surface of the
-//! person's zone. The thesis's model has the same freedom (its simulation "randomly places
-//! the movable objects inside the boundary confinements", §6); a fixed rule keeps runs
-//! reproducible. Tasks that name colours (8–13) are therefore not planned by this model.
+//! person's zone. The thesis does not say which object its simulation takes (its levels
+//! below the world state count objects by kind too); a fixed rule keeps runs reproducible.
+//! Tasks that name colours (8–13) are therefore not planned by this model.
 
 #![warn(missing_docs)]
 

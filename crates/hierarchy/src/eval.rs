@@ -128,29 +128,13 @@ pub fn leave_one_out(
         });
     }
     params.check()?;
-    // every recording's H1 sequence checked first, so that an error names the recording
-    // as given rather than its place in a fold
-    let model = hirl_planner::H1Model::for_task(task)?;
-    for (i, r) in recordings.iter().enumerate() {
-        let h1: Vec<_> = r.h1.iter().map(|s| s.value).collect();
-        hirl_planner::macro_actions(&model, &h1, i).map_err(|e| HierarchyError::Recording {
-            recording: i,
-            source: Box::new(e.into()),
-        })?;
-    }
-    // and every recording's segments, the task's recordings numbered first, then `extra`
+    // every recording checked first, as training checks it, so that an error names the
+    // recording as given (the task's recordings first, then `extra`) rather than its place
+    // in a fold
     let all = TrainingSet::from_recordings(recordings).with_segments_of(extra);
-    let scene = nav.scene();
+    all.check_plans(&hirl_planner::H1Model::for_task(task)?)?;
     for m in MacroAction::ALL {
-        let branch = hirl_branches::BranchModel::for_scene(m, scene)?;
-        for (i, segments) in all.segments.iter().enumerate() {
-            branch
-                .paths(segments, params.paths)
-                .map_err(|e| HierarchyError::Recording {
-                    recording: i,
-                    source: Box::new(e.into()),
-                })?;
-        }
+        all.branch_paths(&hirl_branches::BranchModel::for_scene(m, nav.scene())?, params.paths)?;
     }
     let mut folds = Vec::with_capacity(recordings.len());
     for i in 0..recordings.len() {

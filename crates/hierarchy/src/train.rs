@@ -1,7 +1,7 @@
 //! Training every level of the hierarchy from recordings: [`TrainingSet`], [`Hierarchy`].
 
 use crate::error::{HierarchyError, Result};
-use hirl_branches::{BranchModel, FeatureSet, LearnParams as BranchParams, LearnedBranch, PathOptions};
+use hirl_branches::{BranchModel, BranchPath, FeatureSet, LearnParams as BranchParams, LearnedBranch, PathOptions};
 use hirl_nav::{NavModel, WayPointMatrix};
 use hirl_planner::{H1Model, Planner, PlannerParams};
 use hirl_scene::{BranchSegment, H1State, MacroAction, Scene, Sequences, Task};
@@ -101,6 +101,31 @@ impl TrainingSet {
         self.segments.extend(recordings.iter().map(|r| r.segments.clone()));
         self
     }
+
+    /// Checks that every H1 sequence is a plan to `model`'s goal, naming the recording at
+    /// fault.
+    pub(crate) fn check_plans(&self, model: &H1Model) -> Result<()> {
+        for (recording, h1) in self.h1.iter().enumerate() {
+            hirl_planner::macro_actions(model, h1, recording).map_err(|e| HierarchyError::Recording {
+                recording,
+                source: Box::new(e.into()),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// The paths of `model`'s branch in the segments of every recording, in recording order,
+    /// naming the recording whose segment the model cannot read.
+    pub(crate) fn branch_paths(&self, model: &BranchModel, options: PathOptions) -> Result<Vec<BranchPath>> {
+        let mut paths = Vec::new();
+        for (recording, segments) in self.segments.iter().enumerate() {
+            paths.extend(model.paths(segments, options).map_err(|e| HierarchyError::Recording {
+                recording,
+                source: Box::new(e.into()),
+            })?);
+        }
+        Ok(paths)
+    }
 }
 
 /// The whole model: H1 for one task, the H2 branches that have demonstrations, and H3.
@@ -140,12 +165,7 @@ impl Hierarchy {
             return Err(HierarchyError::NoRecordings);
         }
         let model = H1Model::for_task(task)?;
-        for (i, h) in data.h1.iter().enumerate() {
-            hirl_planner::macro_actions(&model, h, i).map_err(|e| HierarchyError::Recording {
-                recording: i,
-                source: Box::new(e.into()),
-            })?;
-        }
+        data.check_plans(&model)?;
         let planner = Planner::learn(&model, &data.h1, &params.planner)?;
         let way_points = nav.way_point_matrix()?;
         let features = branch_features(nav.scene(), &way_points, params.features)?;
@@ -153,17 +173,7 @@ impl Hierarchy {
         for m in MacroAction::ALL {
             // the branch keeps to the surfaces of H3's scene that take its kind
             let model = BranchModel::for_scene(m, nav.scene())?;
-            let mut paths = Vec::new();
-            for (recording, segments) in data.segments.iter().enumerate() {
-                paths.extend(
-                    model
-                        .paths(segments, params.paths)
-                        .map_err(|e| HierarchyError::Recording {
-                            recording,
-                            source: Box::new(e.into()),
-                        })?,
-                );
-            }
+            let paths = data.branch_paths(&model, params.paths)?;
             branches.push(if paths.is_empty() {
                 None
             } else {

@@ -1,34 +1,13 @@
 //! The whole model on synthetic recordings: runs hand control down and up consistently,
 //! comparisons and leave-one-out count what they say, bad input is refused.
 
-use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
+mod common;
+
+use common::{nav, recordings};
 use hirl_hierarchy::{
     EpisodeEnd, Hierarchy, HierarchyError, HierarchyParams, TrainingSet, leave_one_out, walk_length_m,
 };
-use hirl_nav::NavModel;
-use hirl_scene::{
-    BranchAction, BranchState, ExtractParams, H1State, Location, ReadParams, Recording, Scene, Sequences, Task,
-    WorldState, extract,
-};
-
-fn recordings(task: Task, seeds: std::ops::Range<u64>) -> Vec<Sequences> {
-    let scene = Scene::lab();
-    seeds
-        .map(|seed| {
-            let initial = random_initial(&scene, task, &mut rng(seed, 9));
-            let demo = demonstrate(&scene, task, initial, seed).unwrap();
-            let csv = demo
-                .motive_csv(&scene, &RecordingStyle::plain(&scene, "take"), &NoiseParams::default())
-                .unwrap();
-            let recording = Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).unwrap();
-            extract(&scene, &recording, &ExtractParams::default()).unwrap()
-        })
-        .collect()
-}
-
-fn nav() -> NavModel {
-    NavModel::with_constant_weights(Scene::lab_ron(), 0.5).unwrap()
-}
+use hirl_scene::{BranchAction, BranchState, H1State, Location, Scene, Task, WorldState};
 
 #[test]
 fn every_run_hands_control_down_and_up_consistently() {

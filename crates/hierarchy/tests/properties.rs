@@ -1,12 +1,10 @@
 //! Invariants of runs from arbitrary initial world states.
 
-use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
+mod common;
+
+use common::{nav, recordings};
 use hirl_hierarchy::{EpisodeEnd, Hierarchy, HierarchyParams, TrainingSet};
-use hirl_nav::NavModel;
-use hirl_scene::{
-    BranchAction, BranchState, ExtractParams, H1State, Location, Object, ReadParams, Recording, Scene, Task,
-    WorldState, Zone, extract,
-};
+use hirl_scene::{BranchAction, BranchState, H1State, Location, Object, Scene, Task, WorldState, Zone};
 use proptest::prelude::*;
 use std::sync::OnceLock;
 
@@ -15,21 +13,10 @@ use std::sync::OnceLock;
 fn model() -> &'static Hierarchy {
     static MODEL: OnceLock<Hierarchy> = OnceLock::new();
     MODEL.get_or_init(|| {
-        let scene = Scene::lab();
-        let read = |task: Task, seed: u64| {
-            let initial = random_initial(&scene, task, &mut rng(seed, 9));
-            let demo = demonstrate(&scene, task, initial, seed).unwrap();
-            let csv = demo
-                .motive_csv(&scene, &RecordingStyle::plain(&scene, "take"), &NoiseParams::default())
-                .unwrap();
-            let rec = Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).unwrap();
-            extract(&scene, &rec, &ExtractParams::default()).unwrap()
-        };
-        let task1: Vec<_> = (0..8).map(|s| read(Task::TableForOne, s)).collect();
-        let clear: Vec<_> = (200..203).map(|s| read(Task::ClearTable, s)).collect();
+        let task1 = recordings(Task::TableForOne, 0..8);
+        let clear = recordings(Task::ClearTable, 200..203);
         let data = TrainingSet::from_recordings(&task1).with_segments_of(&clear);
-        let nav = NavModel::with_constant_weights(Scene::lab_ron(), 0.5).unwrap();
-        Hierarchy::train(Task::TableForOne, &data, nav, &HierarchyParams::default()).unwrap()
+        Hierarchy::train(Task::TableForOne, &data, nav(), &HierarchyParams::default()).unwrap()
     })
 }
 

@@ -188,37 +188,35 @@ fn an_invalid_option_is_described_once() {
 fn states_out_of_range_in_an_options_file_name_their_field() {
     let corridor = fixtures().join("mdps/corridor.ron");
     let ok = path_str(&corridor);
-    let subgoals = scratch("subgoals_range.json", r#"{"subgoals": [9]}"#);
-    let p = path_str(&subgoals);
-    check_error_is(
-        &["partition", "--mdp", ok, "--options", p],
-        &format!("error: {p}: subgoals: state 9 is out of range: the MDP has 4 states"),
-    );
-    let initiation = scratch(
-        "initiation_range.json",
-        r#"{"options": [{"initiation": [8], "policy": [[0, 0]]}]}"#,
-    );
-    let p = path_str(&initiation);
-    check_error_is(
-        &["partition", "--mdp", ok, "--options", p],
-        &format!("error: {p}: option 0: initiation: state 8 is out of range: the MDP has 4 states"),
-    );
-    let policy = scratch(
-        "policy_range.json",
-        r#"{"options": [{"initiation": [0], "policy": [[6, 0]]}]}"#,
-    );
-    let p = path_str(&policy);
-    check_error_is(
-        &["partition", "--mdp", ok, "--options", p],
-        &format!("error: {p}: option 0: policy: state 6 is out of range: the MDP has 4 states"),
-    );
-    let termination = scratch(
-        "termination_range.json",
-        r#"{"options": [{"initiation": [0], "policy": [[0, 0]], "termination": [[5, 1.0]]}]}"#,
-    );
-    let p = path_str(&termination);
-    check_error_is(
-        &["partition", "--mdp", ok, "--options", p],
-        &format!("error: {p}: option 0: termination: state 5 is out of range: the MDP has 4 states"),
-    );
+    // (file, contents, the message after the file name)
+    let cases = [
+        (
+            "subgoals_range.json",
+            r#"{"subgoals": [9]}"#,
+            "subgoals: state 9 is out of range: the MDP has 4 states",
+        ),
+        (
+            "initiation_range.json",
+            r#"{"options": [{"initiation": [8], "policy": [[0, 0]]}]}"#,
+            "option 0: initiation: state 8 is out of range: the MDP has 4 states",
+        ),
+        (
+            "policy_range.json",
+            r#"{"options": [{"initiation": [0], "policy": [[6, 0]]}]}"#,
+            "option 0: policy: state 6 is out of range: the MDP has 4 states",
+        ),
+        (
+            "termination_range.json",
+            r#"{"options": [{"initiation": [0], "policy": [[0, 0]], "termination": [[5, 1.0]]}]}"#,
+            "option 0: termination: state 5 is out of range: the MDP has 4 states",
+        ),
+    ];
+    for (name, contents, message) in cases {
+        let file = scratch(name, contents);
+        let p = path_str(&file);
+        check_error_is(
+            &["partition", "--mdp", ok, "--options", p],
+            &format!("error: {p}: {message}"),
+        );
+    }
 }

@@ -187,31 +187,27 @@ fn too_many_threads_is_an_error_not_a_hang() {
 
 #[test]
 fn states_out_of_range_name_their_field() {
-    let terminal = scratch(
-        "terminal_range.json",
-        r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, 1.0, 1, 0, false]], "terminal_states": [5]}"#,
-    );
-    let p = path_str(&terminal);
-    check_error_is(
-        &["solve", "--mdp", p],
-        &format!("error: {p}: terminal_states: state 5 is out of range: the MDP has 2 states"),
-    );
-    let ron_terminal = scratch(
-        "terminal_range.ron",
-        "(n_states: 2, n_actions: 1, terminal: [5], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
-    );
-    let p = path_str(&ron_terminal);
-    check_error_is(
-        &["solve", "--mdp", p],
-        &format!("error: {p}: terminal: state 5 is out of range: the MDP has 2 states"),
-    );
-    let initial = scratch(
-        "initial_range.ron",
-        "(n_states: 2, n_actions: 1, terminal: [1], initial: [(7, 1.0)], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
-    );
-    let p = path_str(&initial);
-    check_error_is(
-        &["solve", "--mdp", p],
-        &format!("error: {p}: initial: state 7 is out of range: the MDP has 2 states"),
-    );
+    // (file, contents, the message after the file name)
+    let cases = [
+        (
+            "terminal_range.json",
+            r#"{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, 1.0, 1, 0, false]], "terminal_states": [5]}"#,
+            "terminal_states: state 5 is out of range: the MDP has 2 states",
+        ),
+        (
+            "terminal_range.ron",
+            "(n_states: 2, n_actions: 1, terminal: [5], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
+            "terminal: state 5 is out of range: the MDP has 2 states",
+        ),
+        (
+            "initial_range.ron",
+            "(n_states: 2, n_actions: 1, terminal: [1], initial: [(7, 1.0)], transitions: [(state: 0, action: 0, next: 1, prob: 1.0, reward: 0.0)])",
+            "initial: state 7 is out of range: the MDP has 2 states",
+        ),
+    ];
+    for (name, contents, message) in cases {
+        let file = scratch(name, contents);
+        let p = path_str(&file);
+        check_error_is(&["solve", "--mdp", p], &format!("error: {p}: {message}"));
+    }
 }

@@ -56,6 +56,23 @@ struct ModelSpec {
     scene: SceneSpec,
 }
 
+/// The format and version of a model file, as this build reads them.
+fn check_header(format: &str, version: u32) -> Result<()> {
+    if format != MODEL_FORMAT {
+        return Err(NavError::ModelFormat {
+            found: format.to_owned(),
+            expected: MODEL_FORMAT,
+        });
+    }
+    if version != MODEL_VERSION {
+        return Err(NavError::ModelVersion {
+            found: version,
+            expected: MODEL_VERSION,
+        });
+    }
+    Ok(())
+}
+
 /// Learned weights, the scene they were learned on, and its cost map.
 ///
 /// It serializes as the document of its model file (format, version, features, weights,
@@ -205,36 +222,16 @@ impl NavModel {
             column: e.span.start.col,
             message: e.code.to_string(),
         };
+        // the header first, so that a file of another format or version gets that error
+        // rather than one about the fields it has
         let header: Header = ron::from_str(text).map_err(syntax)?;
-        if header.format != MODEL_FORMAT {
-            return Err(NavError::ModelFormat {
-                found: header.format,
-                expected: MODEL_FORMAT,
-            });
-        }
-        if header.version != MODEL_VERSION {
-            return Err(NavError::ModelVersion {
-                found: header.version,
-                expected: MODEL_VERSION,
-            });
-        }
+        check_header(&header.format, header.version)?;
         let spec: ModelSpec = ron::from_str(text).map_err(syntax)?;
         Self::from_spec(spec)
     }
 
     fn from_spec(spec: ModelSpec) -> Result<NavModel> {
-        if spec.format != MODEL_FORMAT {
-            return Err(NavError::ModelFormat {
-                found: spec.format,
-                expected: MODEL_FORMAT,
-            });
-        }
-        if spec.version != MODEL_VERSION {
-            return Err(NavError::ModelVersion {
-                found: spec.version,
-                expected: MODEL_VERSION,
-            });
-        }
+        check_header(&spec.format, spec.version)?;
         let scene = Scene::try_from(spec.scene.clone())?;
         Self::build(spec, scene)
     }

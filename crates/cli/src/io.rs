@@ -11,12 +11,21 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))
 }
 
-/// Loads a tabular MDP: RON spec for `.ron` files, Gymnasium JSON otherwise.
+/// Loads a tabular MDP: for `.ron` files a grid domain (a document `Grid(...)`, compiled to
+/// its table) or the RON spec, Gymnasium JSON otherwise.
 pub(crate) fn load_mdp(path: &Path) -> Result<FiniteMdp> {
     let text = read_text(path)?;
-    let parsed = match path.extension().and_then(|e| e.to_str()) {
-        Some(ext) if ext.eq_ignore_ascii_case("ron") => hirl_mdp::parse_ron(&text),
-        _ => hirl_mdp::parse_json(&text),
+    let is_ron = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("ron"));
+    let parsed = if is_ron && hirl_gridworld::looks_like_domain(&text) {
+        let world = hirl_gridworld::parse_domain(&text).with_context(|| path.display().to_string())?;
+        FiniteMdp::from_model(&world).map_err(anyhow::Error::from)
+    } else if is_ron {
+        hirl_mdp::parse_ron(&text).map_err(anyhow::Error::from)
+    } else {
+        hirl_mdp::parse_json(&text).map_err(anyhow::Error::from)
     };
     parsed.with_context(|| path.display().to_string())
 }

@@ -25,6 +25,32 @@ fn exact_partition_with_rewards_is_the_coarsest_bisimulation() {
 }
 
 #[test]
+fn a_grid_domain_is_partitioned_as_its_compiled_model() {
+    let domain = fixtures().join("domains/four_rooms.ron");
+    let json = scratch("four_rooms.json", gymnasium_layout_of(&domain));
+    for extra in [
+        &[][..],
+        &["--epsilon", "0"][..],
+        &["--delta", "0.2", "--epsilon", "1"][..],
+    ] {
+        let partition = |mdp: &Path| {
+            let mut args = vec!["partition", "--mdp", path_str(mdp)];
+            args.extend_from_slice(extra);
+            run_ok(&args)
+        };
+        let a = partition(&domain);
+        assert_eq!(a, partition(&json), "{extra:?}");
+        let covered: usize = a["blocks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|b| b.as_array().unwrap().len())
+            .sum();
+        assert_eq!(covered, 104, "{extra:?}");
+    }
+}
+
+#[test]
 fn blocks_cover_the_states_of_a_gymnasium_model() {
     let env = fixtures().join("envs/frozenlake8x8.json");
     let v = run_ok(&["partition", "--mdp", path_str(&env), "--epsilon", "0"]);

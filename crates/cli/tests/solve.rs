@@ -46,6 +46,35 @@ fn solve_reads_the_ron_spec_and_reports_terminal_states_as_null() {
 }
 
 #[test]
+fn solve_reads_a_grid_domain() {
+    // four deterministic moves along one row, −1 per move and +10 on reaching the goal: at
+    // γ = 1 the cells before the goal are worth 9, 8 and 7
+    let domain = scratch(
+        "corridor_domain.ron",
+        "Grid(task: Navigate, moves: Four, rewards: (step: -1.0, goal: 10.0), floors: [[\"S..G\"]])",
+    );
+    let v = run_ok(&["solve", "--mdp", path_str(&domain), "--gamma", "1"]);
+    assert_eq!(v["values"], serde_json::json!([7.0, 8.0, 9.0, 0.0]));
+    assert_eq!(v["policy"][3], Value::Null);
+    // the two-room world solves as the same model written in the Gymnasium layout does
+    let two_rooms = fixtures().join("domains/two_rooms.ron");
+    let json = scratch("two_rooms.json", gymnasium_layout_of(&two_rooms));
+    let from_domain = hirl(&["solve", "--mdp", path_str(&two_rooms)]);
+    let from_json = hirl(&["solve", "--mdp", path_str(&json)]);
+    assert_eq!(from_domain.0, 0, "{}", from_domain.2);
+    assert_eq!(from_domain.1, from_json.1);
+    // a broken domain is named with its file and place
+    let broken = scratch(
+        "broken_domain.ron",
+        "Grid(task: Navigate, moves: Four, rewards: (step: -1.0, goal: 10.0), floors: [[\"S.?G\"]])",
+    );
+    check_error(
+        &["solve", "--mdp", path_str(&broken)],
+        &["broken_domain.ron", "floor 0 row 0 col 2", "'?'"],
+    );
+}
+
+#[test]
 fn solve_output_is_byte_identical_across_runs_and_thread_counts() {
     let env = fixtures().join("envs/frozenlake8x8.json");
     let a = hirl(&["solve", "--mdp", path_str(&env)]);

@@ -9,7 +9,8 @@ use std::path::PathBuf;
 /// Arguments of `hirl solve`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct Args {
-    /// The MDP: Gymnasium tabular JSON, or the RON spec for a `.ron` file.
+    /// The MDP: Gymnasium tabular JSON, the tabular RON spec, or a grid domain (a RON
+    /// document `Grid(...)`, as in fixtures/domains/).
     #[arg(long, value_name = "FILE")]
     mdp: PathBuf,
     /// Discount factor, in [0, 1].

@@ -79,3 +79,10 @@ pub fn check_error_is(args: &[&str], expected: &str) {
     assert!(stdout.is_empty(), "args {args:?}: stdout {stdout}");
     assert_eq!(stderr, format!("{expected}\n"), "args {args:?}");
 }
+
+/// The Gymnasium JSON layout of the grid domain in `path`, compiled by hirl-gridworld.
+pub fn gymnasium_layout_of(path: &Path) -> String {
+    let world = hirl_gridworld::parse_domain(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mdp = hirl_mdp::FiniteMdp::from_model(&world).unwrap();
+    serde_json::to_string(&hirl_mdp::spec::TabularSpec::from_mdp(world.name(), &mdp)).unwrap()
+}

@@ -1,9 +1,11 @@
 //! Dijkstra on random small grids: the grid kernel and petgraph equal a simple reference
 //! (Bellman–Ford relaxation over every step), paths are connected 8-neighbour sequences of
-//! free cells whose cost is the distance, and distances obey the triangle inequality.
+//! free cells whose cost is the distance, and distances obey the triangle inequality; on
+//! maps with many ties the kernel's paths are exactly those of the textbook array version
+//! (settle the unsettled cell of least distance and id, relax in the order of `MOVES`).
 
 use hirl_nav::costmap::{MOVE_LENGTH, MOVES};
-use hirl_nav::{CostMap, GridGraph, shortest_paths};
+use hirl_nav::{CostMap, GridGraph, shortest_paths, shortest_paths_to};
 use hirl_scene::Cell;
 use proptest::prelude::*;
 
@@ -39,6 +41,68 @@ fn reference(map: &CostMap, source: usize) -> Vec<f64> {
             return d;
         }
     }
+}
+
+/// Dijkstra as in the textbook, O(V²): distances and the path to every cell, ties between
+/// cells settled by id and between predecessors by the first to improve the distance.
+fn textbook(map: &CostMap, source: usize) -> (Vec<f64>, Vec<Option<Vec<usize>>>) {
+    let (nx, ny, n) = (map.nx(), map.ny(), map.n_cells());
+    let mut d = vec![f64::INFINITY; n];
+    let mut pred = vec![usize::MAX; n];
+    let mut settled = vec![false; n];
+    d[source] = 0.0;
+    while let Some(u) = (0..n)
+        .filter(|&u| !settled[u] && d[u].is_finite())
+        .min_by(|&a, &b| d[a].total_cmp(&d[b]).then(a.cmp(&b)))
+    {
+        settled[u] = true;
+        let (x, y) = ((u % nx) as i32, (u / nx) as i32);
+        for (m, (dx, dy)) in MOVES.iter().enumerate() {
+            let (vx, vy) = (x + dx, y + dy);
+            if vx < 0 || vy < 0 || vx as usize >= nx || vy as usize >= ny {
+                continue;
+            }
+            let v = vy as usize * nx + vx as usize;
+            if map.blocked()[v] || settled[v] {
+                continue;
+            }
+            let dv = d[u] + map.costs()[v] * MOVE_LENGTH[m];
+            if dv < d[v] {
+                d[v] = dv;
+                pred[v] = u;
+            }
+        }
+    }
+    let paths = (0..n)
+        .map(|v| {
+            d[v].is_finite().then(|| {
+                let mut path = vec![v];
+                while *path.last().unwrap() != source {
+                    path.push(pred[*path.last().unwrap()]);
+                }
+                path.reverse();
+                path
+            })
+        })
+        .collect();
+    (d, paths)
+}
+
+/// Maps whose costs are 0, 1 or 2, so that many paths tie.
+fn arb_tied_map() -> impl Strategy<Value = (CostMap, usize)> {
+    (1usize..10, 1usize..10).prop_flat_map(|(nx, ny)| {
+        let n = nx * ny;
+        (
+            prop::collection::vec(0u8..3, n),
+            prop::collection::vec(prop::bool::weighted(0.2), n),
+            0..n,
+        )
+            .prop_map(move |(cost, mut blocked, s)| {
+                blocked[s] = false;
+                let cost = cost.into_iter().map(f64::from).collect();
+                (CostMap::new(nx, ny, 0.1, cost, blocked).unwrap(), s)
+            })
+    })
 }
 
 fn arb_map() -> impl Strategy<Value = (CostMap, usize)> {
@@ -98,6 +162,23 @@ proptest! {
                     prop_assert!(sp.distance(c).unwrap() <= du + w + 1e-9);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn ties_are_broken_as_in_the_textbook_version((map, s) in arb_tied_map(), t in any::<prop::sample::Index>()) {
+        let (d, paths) = textbook(&map, s);
+        let sp = shortest_paths(&map, map.cell(s)).unwrap();
+        for v in 0..map.n_cells() {
+            prop_assert_eq!(sp.distances()[v].to_bits(), d[v].to_bits(), "cell {}", v);
+            let want = paths[v].as_ref().map(|p| p.iter().map(|&i| map.cell(i)).collect::<Vec<_>>());
+            prop_assert_eq!(sp.path_to(map.cell(v)), want, "cell {}", v);
+        }
+        // stopped at a target, the target's path is the same
+        let to = t.index(map.n_cells());
+        if !map.blocked()[to] {
+            let early = shortest_paths_to(&map, map.cell(s), map.cell(to)).unwrap();
+            prop_assert_eq!(early.path_to(map.cell(to)), sp.path_to(map.cell(to)));
         }
     }
 

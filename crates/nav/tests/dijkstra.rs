@@ -6,12 +6,21 @@
 
 use hirl_nav::costmap::{MOVE_LENGTH, MOVES};
 use hirl_nav::{CostMap, GridGraph, shortest_paths, shortest_paths_to};
-use hirl_scene::Cell;
 use proptest::prelude::*;
+
+/// The steps out of cell `u` to free cells, in the order of `MOVES`: (cell, weight).
+fn steps(map: &CostMap, u: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let (nx, ny) = (map.nx() as i32, map.ny() as i32);
+    let (x, y) = ((u % map.nx()) as i32, (u / map.nx()) as i32);
+    MOVES.iter().enumerate().filter_map(move |(m, (dx, dy))| {
+        let (vx, vy) = (x + dx, y + dy);
+        let v = (vy * nx + vx) as usize;
+        (vx >= 0 && vy >= 0 && vx < nx && vy < ny && !map.blocked()[v]).then(|| (v, map.costs()[v] * MOVE_LENGTH[m]))
+    })
+}
 
 /// Distances by relaxing every step until nothing changes.
 fn reference(map: &CostMap, source: usize) -> Vec<f64> {
-    let (nx, ny) = (map.nx(), map.ny());
     let mut d = vec![f64::INFINITY; map.n_cells()];
     d[source] = 0.0;
     loop {
@@ -20,17 +29,8 @@ fn reference(map: &CostMap, source: usize) -> Vec<f64> {
             if map.blocked()[u] || !d[u].is_finite() {
                 continue;
             }
-            let (x, y) = ((u % nx) as i32, (u / nx) as i32);
-            for (m, (dx, dy)) in MOVES.iter().enumerate() {
-                let (vx, vy) = (x + dx, y + dy);
-                if vx < 0 || vy < 0 || vx as usize >= nx || vy as usize >= ny {
-                    continue;
-                }
-                let v = vy as usize * nx + vx as usize;
-                if map.blocked()[v] {
-                    continue;
-                }
-                let dv = d[u] + map.costs()[v] * MOVE_LENGTH[m];
+            for (v, w) in steps(map, u) {
+                let dv = d[u] + w;
                 if dv < d[v] - 1e-12 {
                     d[v] = dv;
                     changed = true;
@@ -46,7 +46,7 @@ fn reference(map: &CostMap, source: usize) -> Vec<f64> {
 /// Dijkstra as in the textbook, O(V²): distances and the path to every cell, ties between
 /// cells settled by id and between predecessors by the first to improve the distance.
 fn textbook(map: &CostMap, source: usize) -> (Vec<f64>, Vec<Option<Vec<usize>>>) {
-    let (nx, ny, n) = (map.nx(), map.ny(), map.n_cells());
+    let n = map.n_cells();
     let mut d = vec![f64::INFINITY; n];
     let mut pred = vec![usize::MAX; n];
     let mut settled = vec![false; n];
@@ -56,18 +56,9 @@ fn textbook(map: &CostMap, source: usize) -> (Vec<f64>, Vec<Option<Vec<usize>>>)
         .min_by(|&a, &b| d[a].total_cmp(&d[b]).then(a.cmp(&b)))
     {
         settled[u] = true;
-        let (x, y) = ((u % nx) as i32, (u / nx) as i32);
-        for (m, (dx, dy)) in MOVES.iter().enumerate() {
-            let (vx, vy) = (x + dx, y + dy);
-            if vx < 0 || vy < 0 || vx as usize >= nx || vy as usize >= ny {
-                continue;
-            }
-            let v = vy as usize * nx + vx as usize;
-            if map.blocked()[v] || settled[v] {
-                continue;
-            }
-            let dv = d[u] + map.costs()[v] * MOVE_LENGTH[m];
-            if dv < d[v] {
+        for (v, w) in steps(map, u) {
+            let dv = d[u] + w;
+            if !settled[v] && dv < d[v] {
                 d[v] = dv;
                 pred[v] = u;
             }
@@ -150,17 +141,8 @@ proptest! {
             if !du.is_finite() {
                 continue;
             }
-            let cu = map.cell(u);
-            for (m, (dx, dy)) in MOVES.iter().enumerate() {
-                let (x, y) = (i32::from(cu.ix) + dx, i32::from(cu.iy) + dy);
-                if x < 0 || y < 0 || x as usize >= map.nx() || y as usize >= map.ny() {
-                    continue;
-                }
-                let c = Cell::new(x as u16, y as u16);
-                if !map.is_blocked(c) {
-                    let w = map.cost(c) * MOVE_LENGTH[m];
-                    prop_assert!(sp.distance(c).unwrap() <= du + w + 1e-9);
-                }
+            for (v, w) in steps(&map, u) {
+                prop_assert!(sp.distances()[v] <= du + w + 1e-9);
             }
         }
     }

@@ -88,6 +88,19 @@ pub enum MaxEntError {
         /// What the value must be.
         expected: &'static str,
     },
+    /// The tables of a pass over the horizon are larger than memory can hold.
+    #[error(
+        "a horizon of {horizon} steps over {n_states} states needs {}, more than can be allocated",
+        bytes.map_or_else(|| "more bytes than a machine address holds".to_owned(), |b| format!("{b} bytes"))
+    )]
+    TooLarge {
+        /// The horizon asked for.
+        horizon: usize,
+        /// States of the model.
+        n_states: usize,
+        /// The bytes needed (`None` when they overflow a machine word).
+        bytes: Option<usize>,
+    },
     /// A convention that needs state features was asked of state-action features.
     #[error("final-state convention {convention} needs state features: a final state takes no action")]
     FinalStateNeedsStateFeatures {
@@ -330,4 +343,22 @@ pub(crate) fn check_count(name: &'static str, value: usize, min: usize, expected
             expected,
         })
     }
+}
+
+/// Checks that `horizon + 1` tables of `bytes_per_step` bytes each can be allocated, so that
+/// a horizon from a file or a command line gives [`MaxEntError::TooLarge`] rather than
+/// aborting the process (the allocation is asked for and given back at once; the pages are
+/// never touched).
+pub(crate) fn check_tables(horizon: usize, n_states: usize, bytes_per_step: usize) -> Result<()> {
+    let too_large = |bytes| MaxEntError::TooLarge {
+        horizon,
+        n_states,
+        bytes,
+    };
+    let bytes = horizon
+        .checked_add(1)
+        .and_then(|steps| steps.checked_mul(bytes_per_step))
+        .ok_or(too_large(None))?;
+    let mut probe: Vec<u8> = Vec::new();
+    probe.try_reserve_exact(bytes).map_err(|_| too_large(Some(bytes)))
 }

@@ -3,7 +3,7 @@
 
 use crate::demo::Demonstration;
 use crate::dynamics::Dynamics;
-use crate::error::{MaxEntError, Result};
+use crate::error::{MaxEntError, Result, check_tables};
 use crate::features::{FeatureKind, Features};
 use crate::kernel::log::{self, LogRewards};
 use crate::params::{FinalState, MaxEntParams};
@@ -50,7 +50,8 @@ impl SoftPolicy {
     ///
     /// # Errors
     /// Invalid parameters; features that do not fit the model; weights of the wrong length
-    /// or not finite; a goal out of range.
+    /// or not finite; a goal out of range; [`MaxEntError::TooLarge`] for a horizon whose
+    /// tables cannot be allocated.
     ///
     /// # Complexity
     /// O(T · outcomes) time, O(T · S · A) memory.
@@ -81,6 +82,9 @@ impl SoftPolicy {
             });
         }
         features.check_weights(theta)?;
+        // a policy table and two value rows per step
+        let per_step = (n.saturating_mul(n_actions).saturating_add(2 * n)).saturating_mul(size_of::<f64>());
+        check_tables(params.horizon, n, per_step)?;
         let d = Dynamics::compile(model);
         let final_state = if features.kind() == FeatureKind::State {
             params.final_state

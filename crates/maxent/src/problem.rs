@@ -3,7 +3,7 @@
 
 use crate::demo::Demonstration;
 use crate::dynamics::{Dynamics, Graph, NO_ACTION};
-use crate::error::{MaxEntError, Result};
+use crate::error::{MaxEntError, Result, check_tables};
 use crate::ext::Ext;
 use crate::features::{FeatureKind, Features, Reward};
 use crate::kernel::extended::{self, ExtBackward, ExtRewards};
@@ -233,6 +233,12 @@ pub struct MaxEntProblem<'a, M: Mdp + ?Sized> {
     pool_log: Mutex<Vec<Vec<f64>>>,
 }
 
+/// The bytes of one step's values in the largest of the kernels' tables, for `n` states
+/// (and the sink node of the fast kernels).
+fn value_row_bytes(n: usize) -> usize {
+    extended::pitch(n.saturating_add(1)).saturating_mul(size_of::<Ext>().max(size_of::<f64>()))
+}
+
 /// Takes a buffer from `pool` (an empty one if none is left or the lock is poisoned).
 fn take<T>(pool: &Mutex<Vec<Vec<T>>>) -> Vec<T> {
     pool.lock().ok().and_then(|mut p| p.pop()).unwrap_or_default()
@@ -274,7 +280,8 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     /// model cannot produce (ids out of range, an unavailable action, an impossible step,
     /// a step past the end of its episode, a start where the episode has ended), that is
     /// longer than the horizon, or that cannot be padded exactly under [`Lengths::Pad`].
-    /// Errors name the demonstration, the position and the state.
+    /// Errors name the demonstration, the position and the state. [`MaxEntError::TooLarge`]
+    /// for a horizon whose value tables cannot be allocated.
     ///
     /// # Complexity
     /// O(transitions + Σ demonstration lengths · K).
@@ -305,6 +312,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         let dynamics = Dynamics::compile(model);
         let fast = params.kernel != Kernel::LogSpace && dynamics.deterministic && params.discount == 1.0;
         let graph = fast.then(|| Graph::build(&dynamics, features.kind()));
+        check_tables(params.horizon, n, value_row_bytes(n))?;
         let mut fixed_nodes = dynamics.terminal.clone();
         fixed_nodes.push(true);
         let live_nodes = fixed_nodes.iter().map(|f| !f).collect();
@@ -1072,7 +1080,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
     ///
     /// # Errors
     /// Weights as in [`MaxEntProblem::evaluate`]; a goal out of range; a `k_max` that does
-    /// not fit in 32 bits, as for the horizon.
+    /// not fit in 32 bits, as for the horizon; [`MaxEntError::TooLarge`].
     pub fn values(&self, theta: &[f64], goal: Option<StateId>, k_max: usize) -> Result<Vec<Vec<f64>>> {
         if k_max > u32::MAX as usize {
             return Err(MaxEntError::InvalidParameter {
@@ -1089,6 +1097,7 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                 n_states: n,
             });
         }
+        check_tables(k_max, n, value_row_bytes(n))?;
         let prep = self.prepare(theta, k_max)?;
         let back = self.backward(&prep, goal.map(StateId::index), k_max, None);
         Ok((0..=k_max)

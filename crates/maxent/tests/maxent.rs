@@ -874,3 +874,40 @@ fn a_gaussian_prior_keeps_indicator_weights_finite_where_the_likelihood_has_no_m
     assert!(MaxEntParams::new(4).l2(-1.0).check().is_err());
     assert!(MaxEntParams::new(4).l2(f64::NAN).check().is_err());
 }
+
+#[test]
+fn a_horizon_whose_tables_cannot_be_allocated_is_an_error_not_an_abort() {
+    // a chain of 2^17 states; 2^32 − 1 steps of one value row each come to about 2^53 bytes,
+    // beyond the address space of any machine
+    let n = 1 << 17;
+    let next: Vec<StateId> = (0..n as u32).map(|s| StateId((s + 1).min(n as u32 - 1))).collect();
+    let mut terminal = vec![false; n];
+    terminal[n - 1] = true;
+    let mdp = hirl_mdp::DeterministicMdp::new(1, next, vec![0.0; n], terminal).unwrap();
+    let phi = Features::state(n, 1, vec![-1.0; n]).unwrap();
+    let demo = Demonstration::new(vec![StateId(n as u32 - 2), StateId(n as u32 - 1)]).unwrap();
+    let horizon = u32::MAX as usize;
+    let params = MaxEntParams::new(horizon);
+    for e in [
+        MaxEntProblem::new(&mdp, &phi, std::slice::from_ref(&demo), &params).unwrap_err(),
+        SoftPolicy::new(&mdp, &phi, &[1.0], &params, None).unwrap_err(),
+    ] {
+        assert!(
+            matches!(e, MaxEntError::TooLarge { horizon: h, n_states, .. } if h == horizon && n_states == n),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string()
+                .starts_with(&format!("a horizon of {horizon} steps over {n} states needs ")),
+            "{e}"
+        );
+    }
+    // the same model with a horizon that fits works
+    let problem = MaxEntProblem::new(&mdp, &phi, std::slice::from_ref(&demo), &MaxEntParams::new(4)).unwrap();
+    assert_eq!(
+        problem.values(&[1.0], None, horizon).unwrap_err().to_string(),
+        MaxEntProblem::new(&mdp, &phi, &[demo], &params)
+            .unwrap_err()
+            .to_string()
+    );
+}

@@ -116,6 +116,7 @@ impl Run {
 /// How the weights of a [`LearnedBranch`] were fitted, as [`BranchModel::restore`] takes it
 /// back from a saved model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FitSummary {
     /// Whether L-BFGS met its stopping rule.
     pub converged: bool,
@@ -176,15 +177,12 @@ impl LearnedBranch {
             .iter()
             .enumerate()
             .map(|(i, s)| {
-                let mut best: Option<(BranchAction, f64)> = None;
-                for a in model.actions(s) {
-                    let p = first.prob(StateId::new(i), ActionId::new(a.index()));
-                    if best.is_none_or(|(_, b)| p > b + TIE) {
-                        best = Some((a, p));
-                    }
-                }
-                match best {
-                    Some((a, _)) => a,
+                let actions = model.actions(s);
+                let prob = |a: BranchAction| first.prob(StateId::new(i), ActionId::new(a.index()));
+                // the first action (in id order) within TIE of the largest probability
+                let top = actions.iter().map(|&a| prob(a)).fold(f64::NEG_INFINITY, f64::max);
+                match actions.iter().copied().find(|&a| prob(a) >= top - TIE) {
+                    Some(a) => a,
                     None => unreachable!("every branch state can move to another zone"),
                 }
             })

@@ -11,15 +11,23 @@ use hirl_scene::{MacroAction, SceneError, WorldState};
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum HierarchyError {
-    /// An error of H1.
+    /// An error of H1 (its message is part of this one's, so it is not also a `source`).
     #[error("H1: {0}")]
-    Planner(#[from] PlannerError),
+    Planner(PlannerError),
     /// An error of H2.
     #[error("H2: {0}")]
-    Branch(#[from] BranchError),
+    Branch(BranchError),
+    /// An error of one branch of a saved model: its weights or horizon.
+    #[error("h2 {branch}: {error}")]
+    SavedBranch {
+        /// The branch.
+        branch: MacroAction,
+        /// What is wrong with it.
+        error: BranchError,
+    },
     /// An error of H3.
     #[error("H3: {0}")]
-    Nav(#[from] NavError),
+    Nav(NavError),
     /// An error of the scene vocabulary.
     #[error(transparent)]
     Scene(#[from] SceneError),
@@ -43,13 +51,12 @@ pub enum HierarchyError {
         found: usize,
     },
     /// A recording whose H1 sequence is not a plan to the task's goal.
-    #[error("recording {recording}: {source}")]
+    #[error("recording {recording}: {error}")]
     Recording {
         /// Index of the recording.
         recording: usize,
-        /// What is wrong with it.
-        #[source]
-        source: Box<HierarchyError>,
+        /// What is wrong with it (its message is part of this one's).
+        error: Box<HierarchyError>,
     },
     /// A syntax error in a saved model.
     #[error("line {line}, column {column}: {message}")]
@@ -108,6 +115,24 @@ pub enum HierarchyError {
         /// The world state.
         state: WorldState,
     },
+}
+
+impl From<PlannerError> for HierarchyError {
+    fn from(e: PlannerError) -> Self {
+        HierarchyError::Planner(e)
+    }
+}
+
+impl From<BranchError> for HierarchyError {
+    fn from(e: BranchError) -> Self {
+        HierarchyError::Branch(e)
+    }
+}
+
+impl From<NavError> for HierarchyError {
+    fn from(e: NavError) -> Self {
+        HierarchyError::Nav(e)
+    }
 }
 
 /// The result type of hirl-hierarchy.

@@ -147,7 +147,7 @@ pub fn leave_one_out(
         let data = TrainingSet::from_recordings(&rest).with_segments_of(extra);
         let wrap = |e: HierarchyError| HierarchyError::Recording {
             recording: i,
-            source: Box::new(e),
+            error: Box::new(e),
         };
         let model = Hierarchy::train(task, &data, nav.clone(), params).map_err(wrap)?;
         folds.push(model.compare(&recordings[i]).map_err(wrap)?);

@@ -250,7 +250,13 @@ impl Hierarchy {
                     b.features.len()
                 )));
             }
-            *slot = Some(model.restore(&features, &b.weights, b.horizon, b.fit)?);
+            let restored = model
+                .restore(&features, &b.weights, b.horizon, b.fit)
+                .map_err(|error| HierarchyError::SavedBranch {
+                    branch: b.branch,
+                    error,
+                })?;
+            *slot = Some(restored);
         }
         Ok(Hierarchy {
             task,

@@ -108,7 +108,7 @@ impl TrainingSet {
         for (recording, h1) in self.h1.iter().enumerate() {
             hirl_planner::macro_actions(model, h1, recording).map_err(|e| HierarchyError::Recording {
                 recording,
-                source: Box::new(e.into()),
+                error: Box::new(e.into()),
             })?;
         }
         Ok(())
@@ -121,7 +121,7 @@ impl TrainingSet {
         for (recording, segments) in self.segments.iter().enumerate() {
             paths.extend(model.paths(segments, options).map_err(|e| HierarchyError::Recording {
                 recording,
-                source: Box::new(e.into()),
+                error: Box::new(e.into()),
             })?);
         }
         Ok(paths)

@@ -7,7 +7,7 @@ use common::{nav, recordings};
 use hirl_hierarchy::{
     EpisodeEnd, Hierarchy, HierarchyError, HierarchyParams, TrainingSet, leave_one_out, walk_length_m,
 };
-use hirl_scene::{BranchAction, BranchState, H1State, Location, Scene, Task, WorldState};
+use hirl_scene::{BranchAction, BranchState, H1State, Location, MacroAction, Scene, Task, WorldState};
 
 #[test]
 fn every_run_hands_control_down_and_up_consistently() {
@@ -235,4 +235,47 @@ fn a_saved_model_reads_back_to_the_same_runs_and_bad_files_are_refused() {
         text.replacen("branch: PlateTableToShelves", "branch: CupTableToShelves", 1),
         "branch H21 listed twice",
     );
+    // the fit summaries of H1 and H2 take no unknown or misspelt field
+    check(
+        text.replacen("log_likelihood_per_decision:", "log_likelihood_per_decison:", 1),
+        "Unexpected field named `log_likelihood_per_decison`",
+    );
+    check(
+        text.replacen("log_likelihood: Some(", "log_likelihod: Some(", 1),
+        "Unexpected field named `log_likelihod`",
+    );
+    // a branch's bad weights or horizon name the branch, and every message is said once
+    let h2 = text.find("h2: [").unwrap();
+    let start = h2 + text[h2..].find("weights: [").unwrap() + "weights: [".len();
+    let end = start + text[start..].find(',').unwrap();
+    let mut bad = text.clone();
+    bad.replace_range(start..end, "inf");
+    let e = Hierarchy::from_ron(&bad).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            hirl_hierarchy::HierarchyError::SavedBranch {
+                branch: MacroAction::CupTableToShelves,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert_eq!(e.to_string(), "h2 H21: weight 0 is inf, not finite");
+    assert!(std::error::Error::source(&e).is_none());
+    let e = Hierarchy::from_ron(&text.replacen(
+        "horizon: 30,\n            features",
+        "horizon: 4000000000,\n            features",
+        1,
+    ))
+    .unwrap_err()
+    .to_string();
+    assert!(e.starts_with("h2 H21: a horizon of 4000000000 steps over "), "{e}");
+    let e = Hierarchy::from_ron(&text.replacen("h1_horizon: 30", "h1_horizon: 4000000000", 1)).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("H1: a horizon of 4000000000 steps over 75 states needs "),
+        "{e}"
+    );
+    assert!(std::error::Error::source(&e).is_none(), "the message is said once: {e}");
 }

@@ -137,6 +137,7 @@ pub struct Run {
 
 /// The figures of a planner's fit (see the fields of [`Planner`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PlannerFit {
     /// Log-likelihood per decision of the training demonstrations.
     pub log_likelihood_per_decision: f64,

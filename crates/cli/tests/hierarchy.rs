@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{check_error, run_ok, scratch_dir};
+use common::{check_error, check_error_is, run_ok, scratch_dir};
 use hirl_demonstrator::{NoiseParams, RecordingStyle, demonstrate, random_initial, rng};
 use hirl_nav::NavModel;
 use hirl_scene::{Scene, Task, WorldState};
@@ -216,6 +216,68 @@ fn a_trained_model_file_runs_as_the_model_trained_in_place() {
         ],
         &["broken_model.ron", "version 9"],
     );
+    // an error of a level is said once, with the level and the file
+    let h1 = text.find("h1: (").unwrap();
+    let start = h1 + text[h1..].find("weights: [").unwrap() + "weights: [".len();
+    let start = start + text[start..].find(|c: char| c == '-' || c.is_ascii_digit()).unwrap();
+    let end = start + text[start..].find(',').unwrap();
+    let mut nan = text.clone();
+    nan.replace_range(start..end, "NaN");
+    let nan_path = scratch_dir().join("nan_model.ron");
+    std::fs::write(&nan_path, nan).unwrap();
+    let p = nan_path.to_str().unwrap();
+    check_error_is(
+        &["hierarchy", "run", "--model", p, "--state", "2,2,2,2,1,1,1,1,1,1,2"],
+        &format!("error: {p}: H1: weight 0 is NaN, not finite"),
+    );
+    check_error(
+        &[
+            "hierarchy",
+            "run",
+            "--model",
+            o,
+            "--features",
+            "none",
+            "--state",
+            "2,2,2,2,1,1,1,1,1,1,2",
+        ],
+        &["--model", "--features"],
+    );
+}
+
+#[test]
+fn the_recordings_of_the_task_found_again_among_the_segments_are_read_once() {
+    let (dir, nav) = setup("once", Task::TableForOne, 50..54);
+    let (d, n) = (dir.to_str().unwrap(), nav.to_str().unwrap());
+    let (others, _) = setup("once_others", Task::ClearTable, 60..62);
+    // the segment folder: copies of two recordings of the task beside two of another task
+    let mixed = scratch_dir().join("once_mixed");
+    std::fs::create_dir_all(&mixed).unwrap();
+    for (from, to) in [
+        (others.join("r60.csv"), "a60.csv"),
+        (others.join("r61.csv"), "a61.csv"),
+        (dir.join("r50.csv"), "b50.csv"),
+        (dir.join("r53.csv"), "b53.csv"),
+    ] {
+        std::fs::copy(from, mixed.join(to)).unwrap();
+    }
+    let evaluate = |segments: &std::path::Path| {
+        run_ok(&[
+            "hierarchy",
+            "evaluate",
+            "--recordings",
+            d,
+            "--nav",
+            n,
+            "--task",
+            "1",
+            "--features",
+            "none",
+            "--segments",
+            segments.to_str().unwrap(),
+        ])
+    };
+    assert_eq!(evaluate(&mixed), evaluate(&others));
 }
 
 #[test]

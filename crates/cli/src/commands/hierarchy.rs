@@ -14,8 +14,10 @@
 //!
 //! The recordings of `DIR` (every `.csv` and `.c3d`, in name order) are recordings of task
 //! `N`: H1 learns from their H1 sequences, H2 from their branch segments and from those of
-//! `--segments DIR2` (recordings of any task) when given. They are read with the scene of
-//! the H3 model.
+//! `--segments DIR2` (recordings of any task) when given, less the files of `DIR2` whose
+//! bytes are those of a file of `DIR` (a recording is read once, so that no fold of
+//! `evaluate` trains on its held-out recording). They are read with the scene of the H3
+//! model.
 
 use super::nav::{output_target, recording_files, write_atomic};
 use crate::io::{print_json, read_text};
@@ -60,7 +62,8 @@ struct Common {
     /// H2's features.
     #[arg(long, value_enum, default_value_t = Features::PathLength)]
     features: Features,
-    /// A folder of recordings of any task whose branch segments H2 also learns from.
+    /// A folder of recordings of any task whose branch segments H2 also learns from; a file
+    /// with the same bytes as one of --recordings is left out (it is read once).
     #[arg(long, value_name = "DIR")]
     segments: Option<PathBuf>,
 }
@@ -79,7 +82,7 @@ struct TrainArgs {
 #[derive(Debug, clap::Args)]
 struct RunArgs {
     /// A model written by `hirl hierarchy train` (instead of --recordings, --nav, --task).
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["recordings", "nav", "task", "segments"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["recordings", "nav", "task", "segments", "features"])]
     model: Option<PathBuf>,
     /// Folder of recordings of the task.
     #[arg(long, value_name = "DIR")]
@@ -93,7 +96,8 @@ struct RunArgs {
     /// H2's features (when training).
     #[arg(long, value_enum, default_value_t = Features::PathLength)]
     features: Features,
-    /// A folder of recordings of any task whose branch segments H2 also learns from.
+    /// A folder of recordings of any task whose branch segments H2 also learns from; a file
+    /// with the same bytes as one of --recordings is left out (it is read once).
     #[arg(long, value_name = "DIR")]
     segments: Option<PathBuf>,
     /// The initial world state, the thesis's 11 values, e.g. `2,2,2,2,1,1,1,1,1,1,2`.
@@ -129,17 +133,34 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     }
 }
 
-/// The sequences of every recording of `dir`, with their file names.
-fn read_folder(scene: &Scene, dir: &Path) -> Result<(Vec<String>, Vec<Sequences>)> {
-    let mut names = Vec::new();
-    let mut out = Vec::new();
+/// The recordings of one folder: file names, sequences and the files' bytes.
+struct Folder {
+    names: Vec<String>,
+    sequences: Vec<Sequences>,
+    bytes: Vec<Vec<u8>>,
+}
+
+/// The sequences of every recording of `dir`, with their file names, leaving out the files
+/// whose bytes are those of a file of `skip` (a recording listed twice would count twice).
+fn read_folder(scene: &Scene, dir: &Path, skip: &[Vec<u8>]) -> Result<Folder> {
+    let mut folder = Folder {
+        names: Vec::new(),
+        sequences: Vec::new(),
+        bytes: Vec::new(),
+    };
     for f in recording_files(dir)? {
         let bytes = std::fs::read(&f).with_context(|| format!("{}: cannot read", f.display()))?;
+        if skip.contains(&bytes) {
+            continue;
+        }
         let rec = Recording::parse(scene, &bytes, &ReadParams::default()).with_context(|| f.display().to_string())?;
-        out.push(extract(scene, &rec).with_context(|| f.display().to_string())?);
-        names.push(f.display().to_string());
+        folder
+            .sequences
+            .push(extract(scene, &rec).with_context(|| f.display().to_string())?);
+        folder.names.push(f.display().to_string());
+        folder.bytes.push(bytes);
     }
-    Ok((names, out))
+    Ok(folder)
 }
 
 fn extract(scene: &Scene, rec: &Recording) -> Result<Sequences> {
@@ -160,13 +181,16 @@ struct Inputs {
 fn inputs(c: &Common) -> Result<Inputs> {
     let task = Task::from_number(c.task).with_context(|| format!("--task {}", c.task))?;
     let nav = NavModel::from_ron(&read_text(&c.nav)?).with_context(|| c.nav.display().to_string())?;
-    let (mut names, recordings) = read_folder(nav.scene(), &c.recordings)?;
+    let own = read_folder(nav.scene(), &c.recordings, &[])?;
+    let (mut names, recordings) = (own.names, own.sequences);
     let extra = match &c.segments {
         Some(dir) => {
-            let (extra_names, extra) = read_folder(nav.scene(), dir)?;
+            // the task's own recordings are read once: in `evaluate` a held-out recording
+            // found again in --segments would train its own fold
+            let extra = read_folder(nav.scene(), dir, &own.bytes)?;
             // errors number the recordings of --recordings first, then those of --segments
-            names.extend(extra_names);
-            extra
+            names.extend(extra.names);
+            extra.sequences
         }
         None => Vec::new(),
     };
@@ -187,9 +211,9 @@ fn inputs(c: &Common) -> Result<Inputs> {
 /// A training error that names a recording, with its file.
 fn name_recording(e: hirl_hierarchy::HierarchyError, names: &[String]) -> anyhow::Error {
     match &e {
-        hirl_hierarchy::HierarchyError::Recording { recording, source } => {
+        hirl_hierarchy::HierarchyError::Recording { recording, error } => {
             let file = names.get(*recording).map_or("?", String::as_str);
-            anyhow::anyhow!("{file}: {source}")
+            anyhow::anyhow!("{file}: {error}")
         }
         _ => e.into(),
     }

@@ -27,7 +27,7 @@ pub(crate) fn run(ctx: &Context) -> Result<()> {
                 "ll_tolerance": params.ll_tolerance,
                 "l2": params.l2,
                 "optimizer": "L-BFGS from all weights 0",
-                "features": "one indicator per non-goal H1 state",
+                "features": "a step cost and one indicator per non-goal H1 state (H1Features::StepAndStates)",
             },
         }),
     )?;

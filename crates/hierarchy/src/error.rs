@@ -3,7 +3,7 @@
 use hirl_branches::BranchError;
 use hirl_nav::NavError;
 use hirl_planner::PlannerError;
-use hirl_scene::{MacroAction, SceneError, WorldState};
+use hirl_scene::{Location, MacroAction, Object, SceneError, WorldState};
 
 /// Everything that can go wrong in hirl-hierarchy. The level errors pass through
 /// unchanged; the variants of this crate carry the recording, macro action or state at
@@ -102,6 +102,16 @@ pub enum HierarchyError {
     StartsHolding {
         /// The state.
         state: WorldState,
+    },
+    /// A run started from a state with an object on a surface that does not take its kind.
+    #[error("the initial state {state} puts {object} on {location}, which takes no {} in this scene", object.kind().name())]
+    NotInScene {
+        /// The state.
+        state: WorldState,
+        /// The object.
+        object: Object,
+        /// Where the state puts it.
+        location: Location,
     },
     /// A branch picked an object that is not where the branch state says it is (a broken
     /// invariant between the world state and the branch state; reported rather than

@@ -37,8 +37,11 @@ pub fn walk_length_m(path: &WalkingPath, cell_m: f64) -> f64 {
     path.cells
         .windows(2)
         .map(|w| {
-            let (dx, dy) = (w[0].ix.abs_diff(w[1].ix), w[0].iy.abs_diff(w[1].iy));
-            f64::from(dx * dx + dy * dy).sqrt()
+            let (dx, dy) = (
+                u64::from(w[0].ix.abs_diff(w[1].ix)),
+                u64::from(w[0].iy.abs_diff(w[1].iy)),
+            );
+            ((dx * dx + dy * dy) as f64).sqrt()
         })
         .sum::<f64>()
         * cell_m

@@ -4,7 +4,7 @@
 use crate::error::{HierarchyError, Result};
 use crate::train::Hierarchy;
 use hirl_branches::RunEnd;
-use hirl_scene::{BranchAction, BranchState, Cell, H1State, Location, MacroAction, WorldState, Zone};
+use hirl_scene::{BranchAction, BranchState, Cell, H1State, Location, MacroAction, Object, WorldState, Zone};
 use serde::Serialize;
 
 /// A walk that H3 planned for a move of H2.
@@ -113,6 +113,8 @@ impl Hierarchy {
     ///
     /// # Errors
     /// [`HierarchyError::StartsHolding`] for an initial state with an object in the hand;
+    /// [`HierarchyError::NotInScene`] for one with an object on a surface of H3's scene that
+    /// does not take its kind (a plate on the lab's small shelf);
     /// errors of H3's planning (a way point on an obstacle of a changed scene);
     /// [`HierarchyError::Inconsistent`] if the world and a branch disagree (a broken
     /// invariant, reported rather than panicking).
@@ -124,6 +126,17 @@ impl Hierarchy {
         let Some(mut h1) = H1State::from_world(&initial) else {
             return Err(HierarchyError::StartsHolding { state: initial });
         };
+        let scene = self.nav.scene();
+        if let Some(&object) = Object::ALL
+            .iter()
+            .find(|&&o| !scene.surface(initial.location(o)).accepts().contains(&o.kind()))
+        {
+            return Err(HierarchyError::NotInScene {
+                state: initial,
+                object,
+                location: initial.location(object),
+            });
+        }
         let goal = self.task.goal();
         let mut world = initial;
         let mut macros = Vec::new();

@@ -7,7 +7,7 @@ use common::{nav, recordings};
 use hirl_hierarchy::{
     EpisodeEnd, Hierarchy, HierarchyError, HierarchyParams, TrainingSet, leave_one_out, walk_length_m,
 };
-use hirl_scene::{BranchAction, BranchState, H1State, Location, MacroAction, Scene, Task, WorldState};
+use hirl_scene::{BranchAction, BranchState, H1State, Location, MacroAction, Object, Scene, Task, WorldState};
 
 #[test]
 fn every_run_hands_control_down_and_up_consistently() {
@@ -163,6 +163,21 @@ fn bad_input_is_refused_with_what_is_wrong() {
     let holding: WorldState = "3,1,1,1,1,1,1,1,1,1,0".parse().unwrap();
     let e = model.run(holding).unwrap_err().to_string();
     assert!(e.contains("has an object in the hand"), "{e}");
+    // the lab's small shelf takes no plates: a start with one there is refused, naming it
+    let plate_on_small_shelf: WorldState = "1,1,1,1,1,2,1,1,1,1,0".parse().unwrap();
+    let e = model.run(plate_on_small_shelf).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            HierarchyError::NotInScene {
+                object: Object::Plate(_),
+                location: Location::SmallShelf,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("on small_shelf, which takes no plate"), "{e}");
     let e = leave_one_out(Task::TableForOne, &recs[..1], &[], &nav(), &params).unwrap_err();
     assert!(matches!(e, HierarchyError::TooFewRecordings { found: 1 }), "{e}");
     let bad = HierarchyParams {

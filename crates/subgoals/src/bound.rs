@@ -41,7 +41,7 @@
 //! The tests check that it holds empirically, and the three-rooms experiment reports how
 //! far below it the samples actually needed lie.
 
-use crate::error::{Result, check_range};
+use crate::error::{Result, SubgoalError, check_range};
 
 /// The quantities of equation 7 that do not depend on `ε`, `δ` or `N`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,7 +91,8 @@ impl CountBound {
     /// The smallest `N` of equation 7: `⌈(m b)² ln(2k / δ) / (2 ε²)⌉`.
     ///
     /// # Errors
-    /// `ε ≤ 0`, `δ ∉ (0, 1)`, or an empty bound.
+    /// `ε ≤ 0`, `δ ∉ (0, 1)`, or an empty bound; [`SubgoalError::BoundOutOfRange`] when the
+    /// number of paths is 2⁶⁴ or more.
     ///
     /// # Example
     /// ```
@@ -107,6 +108,14 @@ impl CountBound {
         self.check(epsilon, delta)?;
         let scale = self.n_starts as f64 * self.max_visits;
         let n = scale * scale * (2.0 * self.states as f64 / delta).ln() / (2.0 * epsilon * epsilon);
+        // 2^64 as a double; every double below it converts exactly to u64 after ceil
+        if n.is_nan() || n.ceil() >= 18_446_744_073_709_551_616.0 {
+            return Err(SubgoalError::BoundOutOfRange {
+                what: "samples",
+                value: n,
+                limit: "more paths than 64 bits count",
+            });
+        }
         Ok(n.ceil().max(1.0) as u64)
     }
 
@@ -114,12 +123,21 @@ impl CountBound {
     /// `m b sqrt(ln(2k / δ) / (2 N))`.
     ///
     /// # Errors
-    /// `samples = 0`, `δ ∉ (0, 1)`, or an empty bound.
+    /// `samples = 0`, `δ ∉ (0, 1)`, or an empty bound; [`SubgoalError::BoundOutOfRange`]
+    /// when `m b` is too large for `ε` to be a finite double.
     pub fn epsilon(&self, samples: u64, delta: f64) -> Result<f64> {
         self.check(1.0, delta)?;
         check_range("samples", samples as f64, samples >= 1, "must be at least 1")?;
         let scale = self.n_starts as f64 * self.max_visits;
-        Ok(scale * ((2.0 * self.states as f64 / delta).ln() / (2.0 * samples as f64)).sqrt())
+        let e = scale * ((2.0 * self.states as f64 / delta).ln() / (2.0 * samples as f64)).sqrt();
+        if !e.is_finite() {
+            return Err(SubgoalError::BoundOutOfRange {
+                what: "epsilon",
+                value: e,
+                limit: "not a finite number",
+            });
+        }
+        Ok(e)
     }
 }
 

@@ -49,6 +49,17 @@ pub enum SubgoalError {
         /// What is wrong there.
         problem: String,
     },
+    /// The figure of equation 7 is out of range: more paths than 64 bits count, or an `ε`
+    /// that is not a finite number.
+    #[error("equation 7 gives {what} = {value:e}: {limit}")]
+    BoundOutOfRange {
+        /// `samples` or `epsilon`.
+        what: &'static str,
+        /// The figure.
+        value: f64,
+        /// The range it leaves.
+        limit: &'static str,
+    },
     /// An error of the core crate (an invalid policy, for example).
     #[error(transparent)]
     Mdp(#[from] MdpError),

@@ -8,7 +8,7 @@ use common::*;
 use hirl_gridworld::parse_domain;
 use hirl_mdp::random::strategies::arb_mdp;
 use hirl_mdp::{Mdp, StateId, rng_stream};
-use hirl_subgoals::{CountBound, SubgoalDiscovery, SubgoalParams, gradient_ratio, theorem_1};
+use hirl_subgoals::{CountBound, SubgoalDiscovery, SubgoalError, SubgoalParams, gradient_ratio, theorem_1};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 
@@ -145,4 +145,28 @@ fn bound_parameters_are_checked() {
     let wider = CountBound { states: 1000, ..b };
     assert!(wider.samples(1.0, 0.1).unwrap() > b.samples(1.0, 0.1).unwrap());
     assert!(b.samples(1.0, 0.01).unwrap() > b.samples(1.0, 0.1).unwrap());
+    // figures out of range are errors, not saturated numbers
+    let one = CountBound {
+        n_starts: 10,
+        max_visits: 1.0,
+        states: 10,
+    };
+    for eps in [1e-9, 1e-200] {
+        let err = one.samples(eps, 0.05).unwrap_err();
+        assert!(
+            matches!(err, SubgoalError::BoundOutOfRange { what: "samples", .. }),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("more paths than 64 bits count"), "{err}");
+    }
+    assert!(one.samples(1e-8, 0.05).unwrap() < u64::MAX);
+    let huge = CountBound {
+        max_visits: 1e308,
+        ..one
+    };
+    let err = huge.epsilon(1, 0.05).unwrap_err();
+    assert!(
+        matches!(err, SubgoalError::BoundOutOfRange { what: "epsilon", .. }),
+        "{err:?}"
+    );
 }

@@ -109,6 +109,14 @@ impl CostMap {
     /// As [`CostMap::new`].
     pub fn uniform(nx: usize, ny: usize, cell_size: f64, blocked: Vec<bool>) -> Result<Self> {
         let n = check_shape(nx, ny, cell_size)?;
+        // the mask is checked before a cost is written
+        if blocked.len() != n {
+            return Err(NavError::Length {
+                what: "obstacle mask",
+                expected: n,
+                found: blocked.len(),
+            });
+        }
         Self::new(nx, ny, cell_size, vec![1.0; n], blocked)
     }
 
@@ -243,7 +251,7 @@ fn check_shape(nx: usize, ny: usize, cell_size: f64) -> Result<usize> {
     if nx == 0 || ny == 0 || nx > usize::from(u16::MAX) || ny > usize::from(u16::MAX) {
         return Err(NavError::InvalidParameter {
             name: "grid size",
-            value: (nx * ny) as f64,
+            value: nx as f64 * ny as f64,
             expected: "needs 1 to 65535 columns and rows",
         });
     }
@@ -388,6 +396,20 @@ mod tests {
         assert!(CostMap::new(2, 1, 1.0, vec![1e307, 1e307], vec![false, false]).is_ok());
         assert!(CostMap::uniform(0, 2, 1.0, vec![]).is_err());
         assert!(CostMap::uniform(2, 2, 0.0, vec![false; 4]).is_err());
+        // a mask of the wrong length is refused before any cost is written, and a size far
+        // out of range is named without overflowing
+        assert!(matches!(
+            CostMap::uniform(65535, 65535, 1.0, vec![]).unwrap_err(),
+            NavError::Length {
+                what: "obstacle mask",
+                expected: 4_294_836_225,
+                found: 0
+            }
+        ));
+        assert!(matches!(
+            CostMap::uniform(usize::MAX / 2 + 1, 4, 1.0, vec![]).unwrap_err(),
+            NavError::InvalidParameter { name: "grid size", value, .. } if value > 1e19
+        ));
     }
 
     #[test]

@@ -108,9 +108,13 @@ pub fn shortest_paths(map: &CostMap, source: Cell) -> Result<ShortestPaths> {
 /// yet settled are upper bounds or infinite).
 ///
 /// # Errors
-/// As [`shortest_paths`], for both cells.
+/// As [`shortest_paths`], for both cells: [`NavError::Blocked`] for a target on an
+/// obstacle too.
 pub fn shortest_paths_to(map: &CostMap, source: Cell, target: Cell) -> Result<ShortestPaths> {
     let t = map.id(target)?;
+    if map.blocked()[t] {
+        return Err(NavError::Blocked { cell: target });
+    }
     run(map, source, Some(t))
 }
 
@@ -120,9 +124,6 @@ pub fn shortest_paths_to(map: &CostMap, source: Cell, target: Cell) -> Result<Sh
 /// As [`shortest_paths`]; [`NavError::Blocked`] for a target on an obstacle;
 /// [`NavError::Unreachable`].
 pub fn cheapest_path(map: &CostMap, from: Cell, to: Cell) -> Result<(f64, Vec<Cell>)> {
-    if map.blocked()[map.id(to)?] {
-        return Err(NavError::Blocked { cell: to });
-    }
     let sp = shortest_paths_to(map, from, to)?;
     match (sp.distance(to), sp.path_to(to)) {
         (Some(d), Some(p)) => Ok((d, p)),
@@ -336,6 +337,10 @@ mod tests {
         assert!(matches!(
             cheapest_path(&m, Cell::new(0, 0), Cell::new(2, 0)),
             Err(NavError::Blocked { .. })
+        ));
+        assert!(matches!(
+            shortest_paths_to(&m, Cell::new(0, 0), Cell::new(2, 1)),
+            Err(NavError::Blocked { cell }) if cell == Cell::new(2, 1)
         ));
         let mut blocked = vec![false; 6];
         blocked[1] = true;

@@ -151,7 +151,11 @@ pub enum NavError {
         message: String,
     },
     /// The model's features do not match its scene's.
-    #[error("the model names {found} features that differ from the scene's {expected} (first difference at {index})")]
+    #[error(
+        "the model names {found} features that differ from the scene's {expected}: feature {index} is {} in the model and {} in the scene",
+        quoted(model_name.as_deref()),
+        quoted(scene_name.as_deref())
+    )]
     FeatureMismatch {
         /// Features of the scene.
         expected: usize,
@@ -159,6 +163,10 @@ pub enum NavError {
         found: usize,
         /// First index where the names differ.
         index: usize,
+        /// The model's name there (`None` past the end of its list).
+        model_name: Option<String>,
+        /// The scene's name there (`None` past the end of its list).
+        scene_name: Option<String>,
     },
     /// The model cannot be written.
     #[error("cannot encode the model: {message}")]
@@ -170,3 +178,8 @@ pub enum NavError {
 
 /// Result of hirl-nav.
 pub type Result<T, E = NavError> = std::result::Result<T, E>;
+
+/// A feature name in quotes, or "missing" past the end of a list.
+fn quoted(name: Option<&str>) -> String {
+    name.map_or_else(|| "missing".to_owned(), |n| format!("{n:?}"))
+}

@@ -119,7 +119,8 @@ pub fn score_path(learned: &CostMap, uniform: &CostMap, path: &NavPath) -> Resul
 
 /// Leave-one-out cross-validation over recordings.
 ///
-/// For each recording with walking paths: learn the 25 weights ([`learn_paths`]) and the
+/// For each recording with walking paths (at least one of two cells or more once conditioned
+/// on its way points): learn the 25 weights ([`learn_paths`]) and the
 /// uniform model's single weight from the paths of all other recordings; then, on the
 /// held-out paths, the negative log-likelihood per step of both models (paths conditioned on
 /// their way points, as in learning) and the modified Hausdorff distance between each
@@ -144,19 +145,21 @@ pub fn leave_one_out(
     params: &LearnParams,
 ) -> Result<LooReport> {
     params.check()?;
-    let with_paths: Vec<usize> = (0..recordings.len()).filter(|&i| !recordings[i].is_empty()).collect();
+    let uniform = terrain.uniform_cost_map()?;
+    let cond: Vec<Vec<Vec<hirl_scene::Cell>>> = recordings
+        .iter()
+        .map(|r| conditioned(scene, &uniform, r))
+        .collect::<Result<_>>()?;
+    // a recording is a fold when it has a walk to learn from once conditioned on its way
+    // points (a walk that starts on its goal's way point leaves none)
+    let with_paths: Vec<usize> = (0..recordings.len()).filter(|&i| !cond[i].is_empty()).collect();
     if with_paths.len() < 2 {
         return Err(NavError::TooFewRecordings {
             found: with_paths.len(),
         });
     }
-    let uniform = terrain.uniform_cost_map()?;
     let mdp = NavMdp::new(terrain, FeatureSet::Scene)?;
     let constant = NavMdp::new(terrain, FeatureSet::Constant)?;
-    let cond: Vec<Vec<Vec<hirl_scene::Cell>>> = recordings
-        .iter()
-        .map(|r| conditioned(scene, &uniform, r))
-        .collect::<Result<_>>()?;
     let folds: Vec<Fold> = with_paths
         .par_iter()
         .map(|&held| -> Result<Fold> {

@@ -152,9 +152,7 @@ impl NavModel {
     /// ```
     pub fn with_constant_weights(scene_ron: &str, weight: f64) -> Result<NavModel> {
         let scene = Scene::from_ron(scene_ron)?;
-        let names = crate::NavMdp::new(&Terrain::new(&scene), crate::FeatureSet::Scene)?
-            .names()
-            .to_vec();
+        let names = Terrain::new(&scene).features().names().to_vec();
         let n = names.len();
         let training = Training {
             recordings: 0,
@@ -199,6 +197,8 @@ impl NavModel {
                 expected: expected.len(),
                 found: spec.features.len(),
                 index,
+                model_name: spec.features.get(index).cloned(),
+                scene_name: expected.get(index).cloned(),
             });
         }
         let cost_map = terrain.cost_map(&spec.weights)?;
@@ -356,9 +356,11 @@ mod tests {
             Err(NavError::BadWeight { feature: 0, .. })
         ));
         let renamed = text.replacen("\"table.presence\"", "\"tabel\"", 1);
-        assert!(matches!(
-            NavModel::from_ron(&renamed),
-            Err(NavError::FeatureMismatch { index: 0, .. })
-        ));
+        let e = NavModel::from_ron(&renamed).unwrap_err();
+        assert!(matches!(e, NavError::FeatureMismatch { index: 0, .. }), "{e:?}");
+        assert_eq!(
+            e.to_string(),
+            "the model names 25 features that differ from the scene's 25: feature 0 is \"tabel\" in the model and \"table.presence\" in the scene"
+        );
     }
 }

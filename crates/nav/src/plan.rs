@@ -86,6 +86,9 @@ impl WayPointMatrix {
             .iter()
             .map(|&z| map.cell_at(scene.way_point(z)))
             .collect::<Result<Vec<_>>>()?;
+        if let Some(&cell) = cells.iter().find(|&&c| map.is_blocked(c)) {
+            return Err(NavError::Blocked { cell });
+        }
         let n = zones.len();
         let (mut length_m, mut cost) = (vec![vec![0.0; n]; n], vec![vec![0.0; n]; n]);
         for i in 0..n {
@@ -142,5 +145,14 @@ mod tests {
             plan(&map, Point::new(1.0, 1.0), table),
             Err(NavError::Blocked { .. })
         ));
+        // a way point on an obstacle, whichever zone it is, is named as blocked
+        for zone in Zone::ALL {
+            let cell = map.cell_at(scene.way_point(zone)).unwrap();
+            let mut blocked = map.blocked().to_vec();
+            blocked[map.id(cell).unwrap()] = true;
+            let walled = CostMap::uniform(map.nx(), map.ny(), map.cell_size(), blocked).unwrap();
+            let e = WayPointMatrix::new(&scene, &walled).unwrap_err();
+            assert!(matches!(e, NavError::Blocked { cell: c } if c == cell), "{zone}: {e:?}");
+        }
     }
 }

@@ -526,3 +526,54 @@ fn a_value_that_is_not_finite_names_its_column() {
         );
     }
 }
+
+/// A Hip track of 19 samples at 120 Hz: a short piece, a long one with a spike-sized step at
+/// each end, and another short piece. Both short pieces find a spike at an edge of the long
+/// one; the two trims must not overlap.
+#[test]
+fn a_piece_with_spikes_at_both_ends_is_trimmed_without_overlapping() {
+    let path = format!(
+        "{}/../../fixtures/recordings/task1_short.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let fixture = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = fixture.lines().collect();
+    let names: Vec<&str> = lines[3].split(',').collect();
+    let kinds: Vec<&str> = lines[5].split(',').collect();
+    let hip_x = (0..names.len())
+        .find(|&c| names[c] == "Hip" && kinds[c] == "Position")
+        .unwrap();
+    let first: Vec<String> = lines[7].split(',').map(str::to_owned).collect();
+    let offsets = [
+        0.0, 0.0, 0.0, 0.07, 0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05, 0.0, 0.03, 0.03, 0.03, 0.03, 0.1, 0.1, 0.1,
+    ];
+    let mut text = lines[0]
+        .replace("Export Frame Rate,30.000000", "Export Frame Rate,120.000000")
+        .replace(
+            "Total Exported Frames,268",
+            &format!("Total Exported Frames,{}", offsets.len()),
+        );
+    text.push('\n');
+    for l in &lines[1..7] {
+        text.push_str(l);
+        text.push('\n');
+    }
+    let x0: f64 = first[hip_x].parse().unwrap();
+    for (f, dx) in offsets.iter().enumerate() {
+        let mut row = first.clone();
+        row[0] = f.to_string();
+        row[1] = format!("{:.6}", f as f64 / 120.0);
+        row[hip_x] = format!("{:.6}", x0 + dx);
+        text.push_str(&row.join(","));
+        text.push('\n');
+    }
+    let scene = Scene::lab();
+    let rec = Recording::parse(&scene, text.as_bytes(), &ReadParams::default()).unwrap();
+    assert_eq!(rec.n_frames(), offsets.len());
+    let spikes = rec
+        .warnings()
+        .iter()
+        .filter(|w| matches!(w, Warning::Spike { body, .. } if body == "Hip"))
+        .count();
+    assert!(spikes >= 1, "{:?}", rec.warnings());
+}

@@ -706,13 +706,22 @@ fn drop_spikes(
     // per short piece tested against one long piece's extrapolated motion: its largest
     // distance from the prediction over the tolerance there
     let mut score: Vec<Option<f64>> = vec![None; pieces.len()];
+    // the long pieces as the edge trims found so far leave them: a piece with a short piece
+    // on either side can be trimmed at both ends, never by overlapping trims
+    let mut extent = pieces.clone();
     for i in 0..pieces.len() {
         if pieces[i].2 > max_run {
             continue;
         }
         if let Some((first, last)) = edge_spike(&pieces, i) {
-            edges.push((if first > pieces[i].1 { i + 1 } else { i - 1 }, first, last));
-            continue;
+            let k = if first > pieces[i].1 { i + 1 } else { i - 1 };
+            let (from, to, samples) = extent[k];
+            let at_an_end = first == from || last == to;
+            if at_an_end && from <= first && last <= to && last + 1 - first < samples {
+                trim(&mut extent[k], first, last);
+                edges.push((k, first, last));
+                continue;
+            }
         }
         if spike_by_neighbours(&pieces, i) {
             dropped.push(i);

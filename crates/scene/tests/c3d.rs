@@ -183,3 +183,33 @@ fn a_data_section_over_the_header_or_the_parameters_is_an_error() {
     set_int_parameter(&mut bytes, b"DATA_START", 4);
     assert!(parse_c3d(&bytes).is_ok());
 }
+
+#[test]
+fn parameters_or_frames_that_claim_more_than_the_file_holds_are_errors() {
+    // no point data per frame: the frame count is not bounded by the file, so it is refused
+    let mut bytes = fixture("task1_short.c3d");
+    let at = bytes.windows(8).position(|w| w == b"USED\x1e\x00\x02\x00").unwrap();
+    bytes[at + 8..at + 10].copy_from_slice(&0i16.to_le_bytes());
+    let e = parse_c3d(&bytes).unwrap_err().to_string();
+    assert!(
+        e.contains("no point or analog data per frame (POINT:USED 0) for 268 frames"),
+        "{e}"
+    );
+    // two character parameters whose values overlap what follows them, each within the
+    // file, but together more than it has bytes: refused before they are decoded
+    let mut bytes = fixture("task1_short.c3d");
+    // an entry: name, offset to the next (2 bytes), type, number of dimensions, dimensions
+    let dims = |at: usize, name: &[u8]| at + name.len() + 4;
+    let labels = bytes.windows(6).position(|w| w == b"LABELS").unwrap();
+    let descriptions = bytes.windows(12).rposition(|w| w == b"DESCRIPTIONS").unwrap();
+    for (at, name) in [(labels, &b"LABELS"[..]), (descriptions, &b"DESCRIPTIONS"[..])] {
+        let d = dims(at, name);
+        bytes[d] = 255;
+        bytes[d + 1] = 150;
+    }
+    let e = parse_c3d(&bytes).unwrap_err().to_string();
+    assert!(
+        e.contains("parameter DESCRIPTIONS: the parameters' values come to more than the file's 50176 bytes"),
+        "{e}"
+    );
+}

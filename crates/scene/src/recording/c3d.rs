@@ -123,6 +123,7 @@ fn parse_parameters(b: &Bytes<'_>, start: usize) -> Result<Vec<Param>, SceneErro
     let mut groups: Vec<(i8, String)> = Vec::new();
     let mut raw: Vec<(i8, String, Value, usize)> = Vec::new();
     let mut pos = start + 4;
+    let mut decoded = 0usize;
     for _ in 0..100_000 {
         let len = b.i8(pos)?;
         if len == 0 {
@@ -155,6 +156,18 @@ fn parse_parameters(b: &Bytes<'_>, start: usize) -> Result<Vec<Param>, SceneErro
                     )
                 })?;
             let data_at = link + 4 + ndims;
+            // parameters that do not overlap hold at most the file's bytes between them: a
+            // section whose entries claim more is refused before it is decoded
+            decoded = decoded.saturating_add(count.saturating_mul(usize::from(kind.unsigned_abs())));
+            if decoded > b.data.len() {
+                return Err(err(
+                    link + 3,
+                    format!(
+                        "parameter {name}: the parameters' values come to more than the file's {} bytes (overlapping entries)",
+                        b.data.len()
+                    ),
+                ));
+            }
             let value = match kind {
                 -1 => {
                     let bytes = b.slice(data_at, count)?;
@@ -348,6 +361,14 @@ pub fn parse_c3d(data: &[u8]) -> Result<RawRecording, SceneError> {
     let float = scale < 0.0;
     let word = if float { 4 } else { 2 };
     let stride = (4 * n_points + analog_per_frame) * word;
+    if stride == 0 {
+        // frames of no bytes: nothing bounds their count but the parameter, so refuse
+        // the file rather than give its times memory
+        return Err(err(
+            2,
+            format!("no point or analog data per frame (POINT:USED 0) for {n_frames} frames"),
+        ));
+    }
     let start = (data_start - 1) * 512;
     let needed = start
         .checked_add(

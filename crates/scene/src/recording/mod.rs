@@ -525,13 +525,50 @@ fn drop_spikes(
         let (tb, b) = anchor(positions, (q.0..=q.1).take(ANCHOR));
         a.distance(b) <= allowed(ta, tb)
     };
-    // the nearest long piece before piece `i`, and after piece `j`
-    let long_before =
-        |pieces: &[(usize, usize, usize)], i: usize| pieces[..i].iter().rev().find(|p| p.2 > max_run).copied();
-    let long_after =
-        |pieces: &[(usize, usize, usize)], j: usize| pieces[j + 1..].iter().find(|p| p.2 > max_run).copied();
+    // the nearest long piece before piece `i`, and after piece `j` (indices found once, in
+    // two passes, so that tracks of many short pieces take linear time)
+    let n_pieces = pieces.len();
+    let is_long = |p: &(usize, usize, usize)| p.2 > max_run;
+    let mut prev_long: Vec<Option<usize>> = vec![None; n_pieces];
+    let mut next_long: Vec<Option<usize>> = vec![None; n_pieces];
+    for i in 1..n_pieces {
+        prev_long[i] = if is_long(&pieces[i - 1]) {
+            Some(i - 1)
+        } else {
+            prev_long[i - 1]
+        };
+    }
+    for j in (0..n_pieces.saturating_sub(1)).rev() {
+        next_long[j] = if is_long(&pieces[j + 1]) {
+            Some(j + 1)
+        } else {
+            next_long[j + 1]
+        };
+    }
+    let long_before = |pieces: &[(usize, usize, usize)], i: usize| prev_long[i].map(|k| pieces[k]);
+    let long_after = |pieces: &[(usize, usize, usize)], j: usize| next_long[j].map(|k| pieces[k]);
     // piece `b` follows piece `a` with no frame between them
     let touch = |a: (usize, usize, usize), b: (usize, usize, usize)| a.1 + 1 == b.0;
+    // the run of pieces that touch one another around each piece, as its first and last
+    // piece, and whether a long piece is among them
+    let mut run_lo: Vec<usize> = (0..n_pieces).collect();
+    let mut run_hi: Vec<usize> = (0..n_pieces).collect();
+    for i in 1..n_pieces {
+        if touch(pieces[i - 1], pieces[i]) {
+            run_lo[i] = run_lo[i - 1];
+        }
+    }
+    for i in (0..n_pieces.saturating_sub(1)).rev() {
+        if touch(pieces[i], pieces[i + 1]) {
+            run_hi[i] = run_hi[i + 1];
+        }
+    }
+    let mut longs_before = vec![0usize; n_pieces + 1];
+    for i in 0..n_pieces {
+        longs_before[i + 1] = longs_before[i] + usize::from(is_long(&pieces[i]));
+    }
+    // whether the gaps between the long pieces around a run are all bridged, per run
+    let bridged_of_run: std::cell::RefCell<Vec<Option<bool>>> = std::cell::RefCell::new(vec![None; n_pieces]);
     // A short piece between two long ones that agree (no more than `max_gap_s` apart, counted
     // in frames as the gap filling counts them) is a spike when
     // it lies off the line between them: farther than `jump_slack` plus what an acceleration
@@ -643,14 +680,8 @@ fn drop_spikes(
     // allows over the time from it). (The tests against a long piece's motion allow an
     // acceleration of ACCEL over a gap, and so take such a piece for the start of a motion.)
     let off_rest = |pieces: &[(usize, usize, usize)], i: usize| -> bool {
-        let (mut lo, mut hi) = (i, i);
-        while lo > 0 && touch(pieces[lo - 1], pieces[lo]) {
-            lo -= 1;
-        }
-        while hi + 1 < pieces.len() && touch(pieces[hi], pieces[hi + 1]) {
-            hi += 1;
-        }
-        if pieces[lo..=hi].iter().any(|p| p.2 > max_run) {
+        let (lo, hi) = (run_lo[i], run_hi[i]);
+        if longs_before[hi + 1] > longs_before[lo] {
             return false;
         }
         // the place where a long piece rests at its end next to the short piece, if it
@@ -666,11 +697,17 @@ fn drop_spikes(
         // from there
         let found = match (left, right) {
             (Some(l), Some(r)) => {
-                // every gap between them one that the gap filling bridges
-                let mut run = 0;
-                let bridged = (l.1 + 1..r.0).all(|k| {
-                    run = if positions[k].is_none() { run + 1 } else { 0 };
-                    run <= fill_limit
+                // every gap between them one that the gap filling bridges (the same for
+                // every piece of the run)
+                let memo = bridged_of_run.borrow()[lo];
+                let bridged = memo.unwrap_or_else(|| {
+                    let mut run = 0;
+                    let b = (l.1 + 1..r.0).all(|k| {
+                        run = if positions[k].is_none() { run + 1 } else { 0 };
+                        run <= fill_limit
+                    });
+                    bridged_of_run.borrow_mut()[lo] = Some(b);
+                    b
                 });
                 match (rest(l, false), rest(r, true)) {
                     (Some(a), Some(b))
@@ -701,6 +738,7 @@ fn drop_spikes(
         2 * off >= samples
     };
     let mut dropped: Vec<usize> = Vec::new();
+    let mut is_dropped = vec![false; pieces.len()];
     // samples at the edge of a long piece found to be a spike, as (piece, first, last)
     let mut edges: Vec<(usize, usize, usize)> = Vec::new();
     // per short piece tested against one long piece's extrapolated motion: its largest
@@ -805,23 +843,41 @@ fn drop_spikes(
     }
     // two short pieces next to each other, with a jump between them, that both pass the test
     // against the extrapolated motion: one of them left the track, the one farther from it
+    for &i in &dropped {
+        is_dropped[i] = true;
+    }
     for i in 1..pieces.len() {
         if let (Some(a), Some(b)) = (score[i - 1], score[i])
             && pieces[i - 1].1 + 1 == pieces[i].0
-            && !dropped.contains(&(i - 1))
-            && !dropped.contains(&i)
+            && !is_dropped[i - 1]
+            && !is_dropped[i]
         {
-            dropped.push(if a > b { i - 1 } else { i });
+            let worse = if a > b { i - 1 } else { i };
+            dropped.push(worse);
+            is_dropped[worse] = true;
         }
     }
     dropped.sort_unstable();
+    // each dropped piece's reference: the nearest kept piece before it, else after it
+    let mut kept_before: Vec<Option<usize>> = vec![None; pieces.len()];
+    let mut kept_after: Vec<Option<usize>> = vec![None; pieces.len()];
+    for i in 1..pieces.len() {
+        kept_before[i] = if is_dropped[i - 1] {
+            kept_before[i - 1]
+        } else {
+            Some(i - 1)
+        };
+    }
+    for i in (0..pieces.len().saturating_sub(1)).rev() {
+        kept_after[i] = if is_dropped[i + 1] {
+            kept_after[i + 1]
+        } else {
+            Some(i + 1)
+        };
+    }
     for &i in &dropped {
         let (first, last, _) = pieces[i];
-        let reference = (0..i)
-            .rev()
-            .chain(i + 1..pieces.len())
-            .find(|k| !dropped.contains(k))
-            .map(|k| at(positions, pieces[k].0));
+        let reference = kept_before[i].or(kept_after[i]).map(|k| at(positions, pieces[k].0));
         warnings.push(drop_spike(name, positions, first, last, reference));
     }
     for &(k, first, last) in &edges {

@@ -577,3 +577,28 @@ fn a_piece_with_spikes_at_both_ends_is_trimmed_without_overlapping() {
         .count();
     assert!(spikes >= 1, "{:?}", rec.warnings());
 }
+
+#[test]
+fn without_the_export_rate_the_rows_times_give_the_rate() {
+    let path = format!(
+        "{}/../../fixtures/recordings/task1_short.csv",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let fixture = std::fs::read_to_string(path).unwrap();
+    // the header then gives only the capture rate, 120 Hz; the rows are 1/30 s apart
+    let without = fixture.replacen("Export Frame Rate,30.000000,", "", 1);
+    assert!(without != fixture);
+    let scene = Scene::lab();
+    let full = read(&scene, &fixture).unwrap();
+    let s = read(&scene, &without).unwrap();
+    assert_eq!(s.rate_hz, 30.0);
+    assert_eq!(s.events, full.events);
+    let rec = Recording::parse(&scene, without.as_bytes(), &ReadParams::default()).unwrap();
+    assert!(
+        rec.warnings()
+            .iter()
+            .any(|w| matches!(w, Warning::RateFromTimes { stated, measured } if *stated == 120.0 && (*measured - 30.0).abs() < 1e-9)),
+        "{:?}",
+        rec.warnings()
+    );
+}

@@ -118,6 +118,14 @@ pub enum Warning {
         /// The unit assumed.
         assumed: &'static str,
     },
+    /// The rows' times are at another rate than the header's (a file without `Export Frame
+    /// Rate` gives its capture rate): the rows' rate is used.
+    RateFromTimes {
+        /// The header's rate, Hz.
+        stated: f64,
+        /// The rate of the rows' times, Hz.
+        measured: f64,
+    },
     /// More frames than the header announces.
     ExtraFrames {
         /// Announced.
@@ -173,6 +181,10 @@ impl fmt::Display for Warning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Warning::NoUnits { assumed } => write!(f, "the file does not say its length unit; assumed {assumed}"),
+            Warning::RateFromTimes { stated, measured } => write!(
+                f,
+                "the rows' times are {measured:.3} Hz apart, not the header's {stated} Hz: the rows' rate is used"
+            ),
             Warning::ExtraFrames { declared, found } => {
                 write!(f, "the header announces {declared} frames, the file holds {found}")
             }

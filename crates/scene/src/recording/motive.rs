@@ -404,6 +404,21 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         }
         frame += 1;
     }
+    // the rows' own rate, over the whole take, where it is off the header's by more than 1%
+    // (a file whose header gives only the capture rate, exported at another)
+    let mut rate_hz = rate_hz;
+    if let (Some(&first), Some(&last)) = (times.first(), times.last())
+        && times.len() >= 2
+    {
+        let measured = (times.len() - 1) as f64 / (last - first);
+        if measured.is_finite() && (measured - rate_hz).abs() > 0.01 * rate_hz {
+            warnings.push(Warning::RateFromTimes {
+                stated: rate_hz,
+                measured,
+            });
+            rate_hz = measured;
+        }
+    }
     if let Some(d) = declared {
         if times.len() < d {
             return Err(SceneError::MissingFrames {

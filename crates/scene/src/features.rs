@@ -8,6 +8,11 @@
 //! (exact distance transform). Then one constant map. 6 · 4 + 1 = 25. Everything comes from
 //! the scene's geometry, never from demonstrations.
 //!
+//! The thesis calls σ² "variance" and gives no formula. Read as the variance of a Gaussian,
+//! the maps would be `exp(−d²/(2σ²))`; the form here, `exp(−d²/σ²)`, is that Gaussian at
+//! variance σ²/2 (1.5, 2.5 and 5 cells²), narrower by a factor √2. Every H3 figure of
+//! `docs/experiments/` is of this form.
+//!
 //! # Sign convention
 //!
 //! Every map is normalised to `[−1, 0]` by `f = −(m − min m)/(max m − min m)` over the grid

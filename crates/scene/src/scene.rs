@@ -483,7 +483,7 @@ impl TryFrom<SceneSpec> for Scene {
     type Error = SceneError;
 
     /// Checks a scene file: positive finite sizes; a grid whose cell divides the room into
-    /// at most [`Grid::MAX_CELLS`] cells; furniture inside the walls, exactly one table,
+    /// at most [`Grid::MAX_CELLS`] cells; furniture inside the room, exactly one table,
     /// small shelf and big shelf, each with levels inside its height; each of the ten
     /// objects exactly once; unique rigid-body names; the three zone circles, separated by
     /// more than twice the hysteresis; one way point per zone, inside its zone (the away

@@ -65,6 +65,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// `text` on one line: line breaks as spaces, any other control or line-separator
+/// character (from a file's bytes quoted in a message) escaped as `\u{..}`.
+fn one_line(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '\n' => out.push(' '),
+            c if c.is_control() || matches!(c, '\u{2028}' | '\u{2029}') => {
+                out.push_str(&format!("\\u{{{:x}}}", u32::from(c)));
+            }
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 /// The message of a clap error up to its usage section, on one line.
 fn one_line_clap_error(text: &str) -> String {
     let head = text.split("\n\n").next().unwrap_or(text);
@@ -97,7 +113,7 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+            eprintln!("error: {}", one_line(&format!("{e:#}")));
             ExitCode::from(2)
         }
     }

@@ -127,3 +127,26 @@ fn inspect_errors_are_one_line_with_status_2() {
     );
     check_error(&["inspect"], &["RECORDING"]);
 }
+
+#[test]
+fn control_characters_from_a_file_are_escaped_in_the_error_line() {
+    // a C3D parameter whose name holds a carriage return and whose dimensions exceed the
+    // file: the message quotes the name
+    let mut bytes = std::fs::read(fixtures().join("recordings/task1_short.c3d")).unwrap();
+    let at = bytes.windows(6).position(|w| w == b"LABELS").unwrap();
+    bytes[at + 3] = b'\r';
+    bytes[at + 6 + 4] = 255;
+    bytes[at + 6 + 5] = 255;
+    let file = scratch("control.c3d", bytes);
+    let (code, stdout, stderr) = hirl(&["inspect", path_str(&file)]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stdout.is_empty());
+    assert!(
+        !stderr.trim_end_matches('\n').chars().any(char::is_control),
+        "{stderr:?}"
+    );
+    assert!(
+        stderr.contains("parameter LAB\\u{d}LS: dimensions [255, 255] exceed the file"),
+        "{stderr:?}"
+    );
+}

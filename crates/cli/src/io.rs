@@ -1,6 +1,7 @@
 //! Reading inputs and writing outputs, with the file named in every error.
 
 use anyhow::{Context, Result};
+use hirl_gridworld::GridWorld;
 use hirl_mdp::FiniteMdp;
 use serde::Serialize;
 use std::io::Write;
@@ -11,23 +12,38 @@ pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))
 }
 
-/// Loads a tabular MDP: for `.ron` files a grid domain (a document `Grid(...)`, compiled to
-/// its table) or the RON spec, Gymnasium JSON otherwise.
-pub(crate) fn load_mdp(path: &Path) -> Result<FiniteMdp> {
+/// An MDP file as read.
+pub(crate) enum ModelFile {
+    /// A grid domain (a RON document `Grid(...)`).
+    Grid(GridWorld),
+    /// A tabular model: the RON spec or Gymnasium JSON.
+    Table(FiniteMdp),
+}
+
+/// Reads an MDP file: for `.ron` files a grid domain or the RON spec, Gymnasium JSON
+/// otherwise.
+pub(crate) fn load_model(path: &Path) -> Result<ModelFile> {
     let text = read_text(path)?;
     let is_ron = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("ron"));
-    let parsed = if is_ron && hirl_gridworld::looks_like_domain(&text) {
-        let world = hirl_gridworld::parse_domain(&text).with_context(|| path.display().to_string())?;
-        FiniteMdp::from_model(&world).map_err(anyhow::Error::from)
+    let named = || path.display().to_string();
+    Ok(if is_ron && hirl_gridworld::looks_like_domain(&text) {
+        ModelFile::Grid(hirl_gridworld::parse_domain(&text).with_context(named)?)
     } else if is_ron {
-        hirl_mdp::parse_ron(&text).map_err(anyhow::Error::from)
+        ModelFile::Table(hirl_mdp::parse_ron(&text).with_context(named)?)
     } else {
-        hirl_mdp::parse_json(&text).map_err(anyhow::Error::from)
-    };
-    parsed.with_context(|| path.display().to_string())
+        ModelFile::Table(hirl_mdp::parse_json(&text).with_context(named)?)
+    })
+}
+
+/// Loads a tabular MDP: a grid domain compiled to its table, or a tabular model.
+pub(crate) fn load_mdp(path: &Path) -> Result<FiniteMdp> {
+    match load_model(path)? {
+        ModelFile::Grid(world) => FiniteMdp::from_model(&world).with_context(|| path.display().to_string()),
+        ModelFile::Table(mdp) => Ok(mdp),
+    }
 }
 
 /// Writes `value` as one JSON document and a newline to stdout.

@@ -1,11 +1,10 @@
 //! `hirl subgoals`: subgoal discovery from a given or a learned policy.
 
-use crate::io::{print_json, read_text};
+use crate::io::{ModelFile, load_model, print_json, read_text};
 use anyhow::{Context, Result, bail};
 use hirl_gridworld::{Arm, GridState, GridWorld, Place};
 use hirl_mdp::{
-    ActionId, AnyPolicy, DeterministicPolicy, FiniteMdp, Mdp, QLearner, QLearning, StateId, StochasticPolicy,
-    rng_stream,
+    ActionId, AnyPolicy, DeterministicPolicy, Mdp, QLearner, QLearning, StateId, StochasticPolicy, rng_stream,
 };
 use hirl_subgoals::{SubgoalDiscovery, SubgoalParams};
 use rand::RngExt;
@@ -83,24 +82,12 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     if args.episodes.is_some() && args.learn.is_none() {
         bail!("--episodes goes with --learn");
     }
-    let text = read_text(&args.mdp)?;
-    let is_ron = args
-        .mdp
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("ron"));
-    if is_ron && hirl_gridworld::looks_like_domain(&text) {
-        let world = hirl_gridworld::parse_domain(&text).with_context(|| args.mdp.display().to_string())?;
-        let describe = |s: StateId| describe(&world, s);
-        discover(&world, args, &describe)
-    } else {
-        let mdp: FiniteMdp = if is_ron {
-            hirl_mdp::parse_ron(&text)
-        } else {
-            hirl_mdp::parse_json(&text)
+    match load_model(&args.mdp)? {
+        ModelFile::Grid(world) => {
+            let describe = |s: StateId| describe(&world, s);
+            discover(&world, args, &describe)
         }
-        .with_context(|| args.mdp.display().to_string())?;
-        discover(&mdp, args, &|_| None)
+        ModelFile::Table(mdp) => discover(&mdp, args, &|_| None),
     }
 }
 

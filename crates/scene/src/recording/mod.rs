@@ -537,26 +537,11 @@ fn drop_spikes(
         let (tb, b) = anchor(positions, (q.0..=q.1).take(ANCHOR));
         a.distance(b) <= allowed(ta, tb)
     };
-    // the nearest long piece before piece `i`, and after piece `j` (indices found once, in
-    // two passes, so that tracks of many short pieces take linear time)
+    // the nearest long piece before piece `i`, and after piece `j` (indices found once, so
+    // that tracks of many short pieces take linear time)
     let n_pieces = pieces.len();
     let is_long = |p: &(usize, usize, usize)| p.2 > max_run;
-    let mut prev_long: Vec<Option<usize>> = vec![None; n_pieces];
-    let mut next_long: Vec<Option<usize>> = vec![None; n_pieces];
-    for i in 1..n_pieces {
-        prev_long[i] = if is_long(&pieces[i - 1]) {
-            Some(i - 1)
-        } else {
-            prev_long[i - 1]
-        };
-    }
-    for j in (0..n_pieces.saturating_sub(1)).rev() {
-        next_long[j] = if is_long(&pieces[j + 1]) {
-            Some(j + 1)
-        } else {
-            next_long[j + 1]
-        };
-    }
+    let (prev_long, next_long) = nearest_marked(&pieces.iter().map(is_long).collect::<Vec<_>>());
     let long_before = |pieces: &[(usize, usize, usize)], i: usize| prev_long[i].map(|k| pieces[k]);
     let long_after = |pieces: &[(usize, usize, usize)], j: usize| next_long[j].map(|k| pieces[k]);
     // piece `b` follows piece `a` with no frame between them
@@ -871,22 +856,7 @@ fn drop_spikes(
     }
     dropped.sort_unstable();
     // each dropped piece's reference: the nearest kept piece before it, else after it
-    let mut kept_before: Vec<Option<usize>> = vec![None; pieces.len()];
-    let mut kept_after: Vec<Option<usize>> = vec![None; pieces.len()];
-    for i in 1..pieces.len() {
-        kept_before[i] = if is_dropped[i - 1] {
-            kept_before[i - 1]
-        } else {
-            Some(i - 1)
-        };
-    }
-    for i in (0..pieces.len().saturating_sub(1)).rev() {
-        kept_after[i] = if is_dropped[i + 1] {
-            kept_after[i + 1]
-        } else {
-            Some(i + 1)
-        };
-    }
+    let (kept_before, kept_after) = nearest_marked(&is_dropped.iter().map(|d| !d).collect::<Vec<_>>());
     for &i in &dropped {
         let (first, last, _) = pieces[i];
         let reference = kept_before[i].or(kept_after[i]).map(|k| at(positions, pieces[k].0));
@@ -935,6 +905,20 @@ fn drop_spikes(
         }
     }
     Ok(())
+}
+
+/// For each index `i`, the nearest index before it and the nearest after it whose `marked`
+/// is true, in two passes.
+fn nearest_marked(marked: &[bool]) -> (Vec<Option<usize>>, Vec<Option<usize>>) {
+    let n = marked.len();
+    let (mut before, mut after) = (vec![None; n], vec![None; n]);
+    for i in 1..n {
+        before[i] = if marked[i - 1] { Some(i - 1) } else { before[i - 1] };
+    }
+    for i in (0..n.saturating_sub(1)).rev() {
+        after[i] = if marked[i + 1] { Some(i + 1) } else { after[i + 1] };
+    }
+    (before, after)
 }
 
 /// Seen samples on each side of a gap that anchor its interpolation.

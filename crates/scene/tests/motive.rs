@@ -3,6 +3,10 @@
 //! carrying the blue cup from the big shelf to the table) written here frame by frame, and
 //! on `fixtures/recordings/task1_short.csv` with one row or header value changed.
 
+#[path = "support/hip_track.rs"]
+mod hip_track;
+
+use hip_track::{fixture_csv, hip_offsets_csv};
 use hirl_scene::{
     BranchAction, EventKind, ExtractParams, Location, MacroAction, Object, Point3, RawRecording, ReadParams, Recording,
     Scene, SceneError, Sequences, UpAxis, Warning, Zone, extract,
@@ -456,12 +460,7 @@ fn bad_recordings_are_clear_errors() {
 
 /// The lines of `fixtures/recordings/task1_short.csv` (268 frames, frame `f` on line `f + 8`).
 fn fixture_lines() -> Vec<String> {
-    let path = format!(
-        "{}/../../fixtures/recordings/task1_short.csv",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    text.lines().map(str::to_owned).collect()
+    fixture_csv().lines().map(str::to_owned).collect()
 }
 
 fn parse_lines(lines: &[String]) -> Result<RawRecording, SceneError> {
@@ -532,41 +531,10 @@ fn a_value_that_is_not_finite_names_its_column() {
 /// one; the two trims must not overlap.
 #[test]
 fn a_piece_with_spikes_at_both_ends_is_trimmed_without_overlapping() {
-    let path = format!(
-        "{}/../../fixtures/recordings/task1_short.csv",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let fixture = std::fs::read_to_string(path).unwrap();
-    let lines: Vec<&str> = fixture.lines().collect();
-    let names: Vec<&str> = lines[3].split(',').collect();
-    let kinds: Vec<&str> = lines[5].split(',').collect();
-    let hip_x = (0..names.len())
-        .find(|&c| names[c] == "Hip" && kinds[c] == "Position")
-        .unwrap();
-    let first: Vec<String> = lines[7].split(',').map(str::to_owned).collect();
     let offsets = [
         0.0, 0.0, 0.0, 0.07, 0.1, 0.1, 0.1, 0.1, 0.05, 0.05, 0.05, 0.0, 0.03, 0.03, 0.03, 0.03, 0.1, 0.1, 0.1,
     ];
-    let mut text = lines[0]
-        .replace("Export Frame Rate,30.000000", "Export Frame Rate,120.000000")
-        .replace(
-            "Total Exported Frames,268",
-            &format!("Total Exported Frames,{}", offsets.len()),
-        );
-    text.push('\n');
-    for l in &lines[1..7] {
-        text.push_str(l);
-        text.push('\n');
-    }
-    let x0: f64 = first[hip_x].parse().unwrap();
-    for (f, dx) in offsets.iter().enumerate() {
-        let mut row = first.clone();
-        row[0] = f.to_string();
-        row[1] = format!("{:.6}", f as f64 / 120.0);
-        row[hip_x] = format!("{:.6}", x0 + dx);
-        text.push_str(&row.join(","));
-        text.push('\n');
-    }
+    let text = hip_offsets_csv(&offsets);
     let scene = Scene::lab();
     let rec = Recording::parse(&scene, text.as_bytes(), &ReadParams::default()).unwrap();
     assert_eq!(rec.n_frames(), offsets.len());
@@ -580,11 +548,7 @@ fn a_piece_with_spikes_at_both_ends_is_trimmed_without_overlapping() {
 
 #[test]
 fn without_the_export_rate_the_rows_times_give_the_rate() {
-    let path = format!(
-        "{}/../../fixtures/recordings/task1_short.csv",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let fixture = std::fs::read_to_string(path).unwrap();
+    let fixture = fixture_csv();
     // the header then gives only the capture rate, 120 Hz; the rows are 1/30 s apart
     let without = fixture.replacen("Export Frame Rate,30.000000,", "", 1);
     assert!(without != fixture);

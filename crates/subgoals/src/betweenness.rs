@@ -211,6 +211,90 @@ mod tests {
     }
 
     #[test]
+    fn graphs_of_two_nodes_have_no_paths_to_carry() {
+        // no pair of other nodes: (n − 1)(n − 2) = 0 does not scale anything
+        let g = TransitionGraph::from_edges(2, &[(0, 1), (1, 0)]).unwrap();
+        assert_eq!(betweenness(&g), vec![0.0, 0.0]);
+        assert_eq!(local_maxima(&g, &[0.0, 0.0]).unwrap(), Vec::<StateId>::new());
+    }
+
+    #[test]
+    fn maxima_are_positive_and_no_smaller_than_any_neighbour() {
+        // a path 0 – 1 – 2 – 3 – 4 – 5 (both directions), and 6 → 5 one way
+        let mut edges: Vec<(usize, usize)> = (0..5).flat_map(|i| [(i, i + 1), (i + 1, i)]).collect();
+        edges.push((6, 5));
+        let g = TransitionGraph::from_edges(7, &edges).unwrap();
+        // 1 and 2 tie at the top of their hill; 4 sits above both neighbours; 6 is above
+        // its only neighbour 5, a predecessor; 0 is below 1
+        let values = [1.0, 2.0, 2.0, 1.0, 3.0, 0.5, 0.75];
+        assert_eq!(
+            local_maxima(&g, &values).unwrap(),
+            vec![StateId(4), StateId(1), StateId(2), StateId(6)]
+        );
+        // a node that reaches a larger one only as its predecessor is not a maximum either
+        let values = [1.0, 2.0, 2.0, 1.0, 3.0, 0.5, 0.25];
+        assert_eq!(
+            local_maxima(&g, &values).unwrap(),
+            vec![StateId(4), StateId(1), StateId(2)]
+        );
+        assert_eq!(
+            local_maxima(&g, &[1.0; 3]),
+            Err(SubgoalError::Length {
+                what: "values",
+                expected: 7,
+                found: 3
+            })
+        );
+    }
+
+    /// Three states; action 0 of state 0 lists a zero-probability outcome to state 2
+    /// beside its real ones, a self-loop and a move to 1; action 1 of state 1 leads to 2;
+    /// action 1 of state 0 is not available (it would lead to 2).
+    struct ZeroOutcome;
+
+    impl Mdp for ZeroOutcome {
+        fn n_states(&self) -> usize {
+            3
+        }
+        fn n_actions(&self) -> usize {
+            2
+        }
+        fn is_terminal(&self, s: StateId) -> bool {
+            s.index() == 2
+        }
+        fn is_available(&self, s: StateId, a: hirl_mdp::ActionId) -> bool {
+            matches!((s.index(), a.index()), (0, 0) | (1, 1))
+        }
+        fn transitions(&self, s: StateId, a: hirl_mdp::ActionId) -> impl Iterator<Item = hirl_mdp::Transition> + '_ {
+            let outcome = |next: usize, prob: f64| hirl_mdp::Transition {
+                next: StateId::new(next),
+                prob,
+                reward: 0.0,
+                done: false,
+            };
+            let row = match (s.index(), a.index()) {
+                (0, 0) => vec![outcome(0, 0.5), outcome(1, 0.5), outcome(2, 0.0)],
+                (0, 1) | (1, 1) => vec![outcome(2, 1.0)],
+                _ => Vec::new(),
+            };
+            row.into_iter()
+        }
+        fn initial_distribution(&self) -> Vec<(StateId, f64)> {
+            vec![(StateId::new(0), 1.0)]
+        }
+    }
+
+    #[test]
+    fn a_models_graph_has_its_possible_moves_between_distinct_states() {
+        let g = TransitionGraph::from_mdp(&ZeroOutcome);
+        assert_eq!(g.n_nodes(), 3);
+        assert_eq!(g.successors(0).collect::<Vec<_>>(), vec![1]);
+        assert_eq!(g.successors(1).collect::<Vec<_>>(), vec![2]);
+        assert_eq!(g.successors(2).count(), 0);
+        assert_eq!(g.n_edges(), 2);
+    }
+
+    #[test]
     fn directed_paths_count_once_per_ordered_pair() {
         // 0 → 1 → 2 only: one ordered pair (0, 2) of the (n − 1)(n − 2) = 2 passes 1
         let g = TransitionGraph::from_edges(3, &[(0, 1), (1, 2), (1, 1), (0, 1)]).unwrap();

@@ -283,9 +283,11 @@ mod tests {
         assert!(skip.edges(StateId(1)).is_empty());
         assert_eq!(skip.end(StateId(1)), 1.0);
         assert_eq!(skip.starts(), &[StateId(0), StateId(1)]);
+        assert_eq!(skip.n_edges(), 2);
         let drop = PolicyChain::new(&m, &pi, SelfLoops::Drop).unwrap();
         assert!((drop.edges(StateId(0))[0].prob - 0.5).abs() < 1e-15);
         assert!((drop.end(StateId(0)) - 0.3).abs() < 1e-15);
+        assert_eq!(drop.n_edges(), 2);
         // the transpose holds the same edges
         assert_eq!(drop.incoming(1), &[(0, 0.5, true)]);
         assert_eq!(drop.incoming(2), &[(0, 0.2, false)]);

@@ -68,6 +68,51 @@ fn the_sample_size_of_equation_7_keeps_every_count_within_epsilon() {
 }
 
 #[test]
+fn theorem_1_says_nothing_outside_its_premises() {
+    // decided inside its premises, at a wide margin either way
+    assert_eq!(theorem_1(20.0, 0.5, 3.0, 1.0), Some(true));
+    assert_eq!(theorem_1(1.0, 4.0, 3.0, 0.5), Some(false));
+    // ρ must be a finite number above 1, ε finite and not negative
+    for (rho, epsilon) in [
+        (1.0, 1.0),
+        (0.5, 1.0),
+        (f64::INFINITY, 1.0),
+        (f64::NAN, 1.0),
+        (3.0, f64::INFINITY),
+    ] {
+        assert_eq!(theorem_1(20.0, 0.5, rho, epsilon), None, "ρ {rho}, ε {epsilon}");
+    }
+    // at the margin's edges: ρ = 3, Δ(s_{t+1}) = 4, ε = 0.5 give ρ D = 12 and a margin
+    // 2ε(1 + ρ) = 4, so above 16 and below 8 are decided, the rest not
+    for (dt, expected) in [
+        (16.5, Some(true)),
+        (16.0, None),
+        (15.5, None),
+        (12.0, None),
+        (8.5, None),
+        (8.0, None),
+        (7.5, Some(false)),
+    ] {
+        assert_eq!(theorem_1(dt, 4.0, 3.0, 0.5), expected, "Δ(s_t) {dt}");
+    }
+    // D = max(1, Δ(s_{t+1})): a slope below 1 counts as 1, so the edges are 7 and −1
+    for (dt, expected) in [(7.5, Some(true)), (6.5, None), (-0.5, None), (-1.5, Some(false))] {
+        assert_eq!(theorem_1(dt, 0.25, 3.0, 0.5), expected, "Δ(s_t) {dt}");
+    }
+    // ε = 0 is exact counts: no margin
+    assert_eq!(theorem_1(3.0 + 1e-9, 0.5, 3.0, 0.0), Some(true));
+    // slopes must be finite, either of them
+    for (dt, dn) in [
+        (f64::NAN, 0.5),
+        (f64::INFINITY, 0.5),
+        (20.0, f64::NAN),
+        (1.0, f64::INFINITY),
+    ] {
+        assert_eq!(theorem_1(dt, dn, 3.0, 1.0), None, "Δ {dt}, {dn}");
+    }
+}
+
+#[test]
 fn positions_decided_by_theorem_1_are_classified_alike() {
     let (w, pi) = slippery();
     let h = 40;
@@ -141,6 +186,21 @@ fn bound_parameters_are_checked() {
         assert!(err.starts_with(&format!("parameter {name} = ")), "{err}");
     }
     assert!(b.epsilon(0, 0.1).unwrap_err().to_string().contains("samples"));
+    // the fields are public: a bound of no visits, infinitely many or none at all is refused
+    for max_visits in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        let err = CountBound { max_visits, ..b }
+            .samples(1.0, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(err.starts_with("parameter max_visits = "), "{max_visits}: {err}");
+    }
+    for (bad, name) in [
+        (CountBound { states: 0, ..b }, "states"),
+        (CountBound { n_starts: 0, ..b }, "n_starts"),
+    ] {
+        let err = bad.epsilon(10, 0.1).unwrap_err().to_string();
+        assert!(err.starts_with(&format!("parameter {name} = ")), "{err}");
+    }
     // more states to cover, or more confidence, cost more samples
     let wider = CountBound { states: 1000, ..b };
     assert!(wider.samples(1.0, 0.1).unwrap() > b.samples(1.0, 0.1).unwrap());

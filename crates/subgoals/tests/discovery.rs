@@ -7,7 +7,7 @@ use common::*;
 use hirl_gridworld::{GridState, Place};
 use hirl_mdp::{ActionId, DeterministicPolicy, FiniteMdp, Mdp, MdpError, StateId, rng_stream};
 use hirl_subgoals::{
-    Aggregate, SubgoalDiscovery, SubgoalError, SubgoalParams, discover_exhaustive, discover_monte_carlo,
+    Aggregate, SubgoalDiscovery, SubgoalError, SubgoalParams, Subgoals, discover_exhaustive, discover_monte_carlo,
 };
 
 #[test]
@@ -45,8 +45,22 @@ fn thresholds_rankings_and_statistics_agree() {
     let m = xs.iter().sum::<f64>() / xs.len() as f64;
     assert!((mean - m).abs() < 1e-12);
     assert!(std > 0.0 && std < xs[0]);
+    let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / xs.len() as f64;
+    assert!((std - var.sqrt()).abs() < 1e-12, "{std} against {}", var.sqrt());
     let rho = found.spread_threshold(2.0);
     assert!((rho - (mean + 2.0 * std)).abs() < 1e-12);
+    // a state whose ratio is the threshold is not above it
+    let (top, top_ratio) = ranked[0];
+    assert!(found.above(top_ratio - 1e-9).contains(top) && !found.above(top_ratio).contains(top));
+    // ratios of 1 and below (no jump anywhere) still give a threshold above 1, as `ρ` must be
+    let flat = Subgoals {
+        ratios: found.ratios.iter().map(|r| r.map(|_| 1.0)).collect(),
+        ..found.clone()
+    };
+    assert_eq!(flat.ratio_stats(), (1.0, 0.0));
+    let floor = flat.spread_threshold(2.0);
+    assert!(floor > 1.0 && floor < 1.0 + 1e-12, "{floor}");
+    assert!(flat.clone().with_rho(floor).unwrap().subgoals.is_empty());
     let again = found.clone().with_rho(rho).unwrap();
     assert_eq!(again.subgoals, found.above(rho));
     assert_eq!(again.rho, rho);
@@ -113,6 +127,33 @@ fn bad_parameters_and_policies_are_errors_naming_them() {
 }
 
 #[test]
+fn a_path_that_ends_on_arrival_gives_no_position_there() {
+    // 4 -> 3 -> 1 -> 2 (terminal); 0 -> 1 ends the episode on arrival (done)
+    let mut b = FiniteMdp::builder(5, 1);
+    b.transition_done(0, 0, 1, 1.0, 0.0, true)
+        .transition(1, 0, 2, 1.0, 0.0)
+        .transition(3, 0, 1, 1.0, 0.0)
+        .transition(4, 0, 3, 1.0, 0.0)
+        .terminal(2)
+        .initial_state(4);
+    let m = b.build().unwrap();
+    let act = Some(ActionId(0));
+    let pi = DeterministicPolicy::new(vec![act, act, None, act, act]);
+    let d = SubgoalDiscovery::new(&m, &pi, SubgoalParams::new(1.5)).unwrap();
+    let exact = d.exhaustive().unwrap();
+    // arrivals: at 1 from the paths of 0, 3 and 4; at 2 from those of 1, 3 and 4
+    assert_eq!(exact.counts, vec![0.0, 3.0, 3.0, 1.0, 0.0]);
+    // state 1 sits inside the paths from 3 and 4 only, as (3, 1, 2): (3 − 1) / max(1, 0);
+    // the path from 0 stops at 1, so (0, 1, 2), whose ratio would be 3, is no position
+    assert_eq!(exact.ratio(StateId(1)), Some(2.0));
+    let p = |v: &[u32]| v.iter().map(|&s| StateId(s)).collect::<Vec<_>>();
+    let paths = vec![p(&[0, 1]), p(&[1, 2]), p(&[3, 1, 2]), p(&[4, 3, 1, 2])];
+    let sampled = d.from_paths(&paths).unwrap();
+    assert_eq!(sampled.counts, exact.counts);
+    assert_eq!(sampled.ratio(StateId(1)), Some(2.0));
+}
+
+#[test]
 fn given_paths_must_be_paths_of_the_policy_chain() {
     // 0 -> 1 -> 2 (terminal), and 3 -> 1; the policy takes action 0 everywhere
     let mut b = FiniteMdp::builder(4, 1);
@@ -131,6 +172,18 @@ fn given_paths_must_be_paths_of_the_policy_chain() {
     assert_eq!(found.counts, vec![0.0, 2.0, 2.0, 0.0]);
     assert_eq!(d.sampled_counts(&good).unwrap(), found.counts);
     assert_eq!(found.samples, 3);
+    // the longest path has 2 moves, under the horizon of |S| = 4; a path of exactly the
+    // horizon counts as cut off
+    assert_eq!((found.steps, found.stationary), (2, true));
+    let short = SubgoalParams {
+        max_steps: Some(2),
+        ..SubgoalParams::new(2.0)
+    };
+    let cut = SubgoalDiscovery::new(&m, &pi, short)
+        .unwrap()
+        .from_paths(&good)
+        .unwrap();
+    assert_eq!((cut.steps, cut.stationary), (2, false));
     let message = |paths: Vec<Vec<StateId>>| d.from_paths(&paths).unwrap_err().to_string();
     assert_eq!(
         message(vec![p(&[0, 1]), vec![]]),

@@ -42,7 +42,8 @@ pub struct AbstractSmdp {
 pub struct AbstractSolution {
     /// `V*_P(B)` per block.
     pub values: Vec<f64>,
-    /// The greedy choice (dynamics index) per block, `None` for terminal blocks.
+    /// The greedy choice (dynamics index) per block, the lowest index of equal backups; `None`
+    /// for terminal blocks.
     pub policy: Vec<Option<usize>>,
     /// Sweeps done.
     pub iterations: usize,

@@ -142,5 +142,7 @@ mod tests {
         let r = p.intersect(&q);
         assert_eq!(r.ranks(), &[2, 0, 3, 1]);
         assert!(r.refines(&p) && r.refines(&q));
+        assert!(!p.refines(&q) && !q.refines(&p) && !p.refines(&r));
+        assert_eq!((0..4).map(|s| r.rank(StateId(s))).collect::<Vec<_>>(), r.ranks());
     }
 }

@@ -5,7 +5,7 @@ mod common;
 
 use common::lifted_mdp;
 use hirl_mdp::random::strategies::arb_mdp;
-use hirl_mdp::{ActionId, BlockId, FiniteMdp, Mdp, Partition, StateId, ValueIteration};
+use hirl_mdp::{ActionId, BlockId, Choice, FiniteMdp, Mdp, Partition, StateId, ValueIteration};
 use hirl_partition::{AbstractSmdp, Dynamics, PartitionError, PartitionParams, build_partition, epsilon_p, theorem2};
 use proptest::prelude::*;
 
@@ -120,6 +120,28 @@ fn abstract_models_average_over_the_block() {
     assert!((c.transitions[0].1 - 0.25 * GAMMA).abs() < 1e-12);
     assert!((c.transitions[1].1 - 0.75 * GAMMA).abs() < 1e-12);
     assert!(smdp.is_terminal(BlockId(1)) && smdp.choices(BlockId(1)).is_empty());
+    assert_eq!(smdp.choice_kind(0), Some(Choice::Primitive(ActionId(0))));
+    assert_eq!(smdp.choice_kind(1), None);
+    // V(B0) = 2 + 0.25 γ V(B0) + 0.75 γ · 0: a sweep limit is kept to the sweep
+    let capped = smdp.value_iteration(1e-12, 1).unwrap();
+    assert_eq!((capped.iterations, capped.converged), (1, false));
+    assert_eq!(capped.values, vec![2.0, 0.0]);
+    let solved = smdp.value_iteration(1e-12, 10_000).unwrap();
+    assert!(solved.converged && solved.iterations > 1);
+    assert!(
+        (solved.values[0] - 2.0 / (1.0 - 0.25 * GAMMA)).abs() < 1e-10,
+        "{solved:?}"
+    );
+    assert_eq!(solved.policy, vec![Some(0), None]);
+    // of two choices with equal backups the greedy policy takes the lower index
+    let mut b = FiniteMdp::builder(2, 2);
+    b.transition(0, 0, 1, 1.0, 1.0)
+        .transition(0, 1, 1, 1.0, 1.0)
+        .terminal(1);
+    let m = b.build().unwrap();
+    let d = Dynamics::with_primitives(&m, GAMMA).unwrap();
+    let smdp = AbstractSmdp::new(&d, &Partition::discrete(2).unwrap(), &[1, 0]).unwrap();
+    assert_eq!(smdp.value_iteration(1e-12, 100).unwrap().policy, vec![Some(0), None]);
     // a block whose states cannot all start the choice is an error
     let mut b = FiniteMdp::builder(2, 2);
     b.transition(0, 0, 0, 1.0, 0.0).transition(1, 1, 1, 1.0, 0.0);

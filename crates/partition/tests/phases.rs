@@ -5,15 +5,49 @@ mod common;
 
 use common::grid::{THREE_ROOMS_LONG, grid};
 use hirl_mdp::random::strategies::arb_mdp;
-use hirl_mdp::{FiniteMdp, Mdp, StateSet};
+use hirl_mdp::{Choice, FiniteMdp, Mdp, OptionId, StateId, StateSet};
 use hirl_partition::{
-    Dynamics, OptionSet, PartitionParams, Phase1, SubgoalOptions, build_partition, initial_blocks, initial_blocks_of,
-    refine, reward_refinement, reward_violation, transition_violation,
+    ChoiceModel, Dynamics, OptionSet, PartitionParams, Phase1, SubgoalOptions, build_partition, initial_blocks,
+    initial_blocks_of, refine, reward_refinement, reward_violation, transition_violation,
 };
 use proptest::prelude::*;
 
 fn all(m: &FiniteMdp) -> Vec<usize> {
     (0..m.n_actions()).collect()
+}
+
+/// An option's initial blocks tell apart where it can start, where it ends in its
+/// subgoal, and where it can reach the subgoal from.
+#[test]
+fn initial_blocks_separate_the_states_that_reach_the_subgoal() {
+    let set = |v: &[u32]| StateSet::from_states(5, v.iter().map(|&s| StateId(s))).unwrap();
+    // available at 0, 1, 2 with the subgoal 3: from 0 it ends there, from 1 it ends in 4
+    // (not a subgoal), from 2 it never ends; 3 and 4 cannot start it
+    let rows = vec![vec![(StateId(3), 0.9)], vec![(StateId(4), 0.9)], vec![], vec![], vec![]];
+    let option = ChoiceModel::from_rows(
+        Choice::Option(OptionId(0)),
+        set(&[0, 1, 2]),
+        set(&[3]),
+        &rows,
+        vec![0.0; 5],
+    )
+    .unwrap();
+    let d = Dynamics::new(0.9, StateSet::empty(5), vec![option]).unwrap();
+    let blocks = initial_blocks(&d, 0).unwrap();
+    let expected = vec![
+        vec![StateId(0)],
+        vec![StateId(1), StateId(2)],
+        vec![StateId(3)],
+        vec![StateId(4)],
+    ];
+    assert_eq!(blocks.partition().blocks(), expected.as_slice());
+    // a terminal state is a block of its own kind, ranked first
+    let mut terminal = StateSet::empty(5);
+    terminal.insert(StateId(4));
+    let d = Dynamics::new(0.9, terminal, d.choices().to_vec()).unwrap();
+    let ranks = initial_blocks(&d, 0).unwrap();
+    assert_eq!(ranks.n_blocks(), 4);
+    assert_eq!(ranks.rank(StateId(4)), 0);
 }
 
 proptest! {

@@ -573,3 +573,48 @@ impl<'p> Refiner<'p> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hirl_mdp::FiniteMdp;
+
+    /// 0 and 1 reach the terminal state 3 with probabilities 1/2 and 3/4 (else they move
+    /// to 2), 2 stays; with γ = 1/2 their discounted weights into {3} differ by 1/8.
+    fn dynamics() -> Dynamics {
+        let mut b = FiniteMdp::builder(4, 1);
+        b.transition(0, 0, 3, 0.5, 0.0).transition(0, 0, 2, 0.5, 0.0);
+        b.transition(1, 0, 3, 0.75, 0.0).transition(1, 0, 2, 0.25, 0.0);
+        b.transition(2, 0, 2, 1.0, 0.0).terminal(3);
+        Dynamics::with_primitives(&b.build().unwrap(), 0.5).unwrap()
+    }
+
+    #[test]
+    fn the_direct_check_tells_unstable_blocks_from_stable_ones() {
+        let d = dynamics();
+        let preds = Preds::new(&d, &[0]);
+        // {0, 1, 2} against {3}: 0, 1 and 2 put 1/4, 3/8 and 0 into {3}
+        let initial = CanonicalPartition::from_keys(&[0, 0, 0, 1]).unwrap();
+        let mut r = Refiner::new(&preds, initial.ranks(), initial.n_blocks());
+        assert!(!r.stable(&d, &[0], TRANSITION_TOLERANCE));
+        // the weights into {3} spread over 3/8, those into {0, 1, 2} (1/4, 1/8, 1/2) over
+        // 3/8 as well: stable for a threshold above that, not below
+        assert!(!r.stable(&d, &[0], 0.37));
+        assert!(r.stable(&d, &[0], 0.38));
+        r.run(true, TRANSITION_TOLERANCE);
+        assert!(r.stable(&d, &[0], TRANSITION_TOLERANCE));
+        assert_eq!(r.n_blocks(), 4);
+    }
+
+    #[test]
+    fn weights_exactly_delta_apart_stay_together() {
+        let d = dynamics();
+        // {0, 1} against {2} and {3}: weights into {3} 1/4 and 3/8, into {2} 1/4 and 1/8
+        let initial = CanonicalPartition::from_keys(&[0, 0, 1, 2]).unwrap();
+        let at = refine(&d, &[0], &initial, 0.125).unwrap();
+        assert_eq!(at.blocks.n_blocks(), 3);
+        assert_eq!(at.blocks.rank(StateId(0)), at.blocks.rank(StateId(1)));
+        let below = refine(&d, &[0], &initial, 0.12).unwrap();
+        assert_eq!(below.blocks.n_blocks(), 4);
+    }
+}

@@ -50,6 +50,82 @@ fn initial_blocks_separate_the_states_that_reach_the_subgoal() {
     assert_eq!(ranks.rank(StateId(4)), 0);
 }
 
+#[test]
+fn rewards_exactly_epsilon_apart_share_a_block() {
+    // 0 and 1 end in 2 with rewards 0 and 1/2
+    let mut b = FiniteMdp::builder(3, 1);
+    b.transition(0, 0, 2, 1.0, 0.0)
+        .transition(1, 0, 2, 1.0, 0.5)
+        .terminal(2);
+    let m = b.build().unwrap();
+    let d = Dynamics::with_primitives(&m, 0.9).unwrap();
+    let at = |epsilon: f64| {
+        let params = PartitionParams {
+            delta: 0.0,
+            epsilon: Some(epsilon),
+        };
+        build_partition(&d, &[0], &params).unwrap().blocks.n_blocks()
+    };
+    assert_eq!(at(0.5), 2);
+    assert_eq!(at(0.49), 3);
+    assert_eq!(at(0.0), 3);
+}
+
+#[test]
+fn parameters_and_cached_partitions_are_checked() {
+    for (params, name) in [
+        (
+            PartitionParams {
+                delta: -0.1,
+                epsilon: None,
+            },
+            "delta",
+        ),
+        (
+            PartitionParams {
+                delta: f64::NAN,
+                epsilon: None,
+            },
+            "delta",
+        ),
+        (
+            PartitionParams {
+                delta: 0.0,
+                epsilon: Some(-0.1),
+            },
+            "epsilon",
+        ),
+        (
+            PartitionParams {
+                delta: 0.0,
+                epsilon: Some(f64::NAN),
+            },
+            "epsilon",
+        ),
+    ] {
+        let err = params.check().unwrap_err();
+        assert!(
+            matches!(err, hirl_partition::PartitionError::InvalidParameter { name: n, .. } if n == name),
+            "{err:?}"
+        );
+    }
+    assert!(PartitionParams::exact().check().is_ok());
+    assert_eq!(Phase1::new(0.3).unwrap().delta(), 0.3);
+    // a phase used on a model of another size computes the choice's partition again
+    let small = |n: usize| {
+        let mut b = FiniteMdp::builder(n, 1);
+        for s in 0..n - 1 {
+            b.transition(s, 0, s + 1, 1.0, 0.0);
+        }
+        b.terminal(n - 1);
+        Dynamics::with_primitives(&b.build().unwrap(), 0.9).unwrap()
+    };
+    let mut phase1 = Phase1::new(0.0).unwrap();
+    assert_eq!(phase1.compute(&small(5), 0).unwrap().n_states(), 5);
+    assert_eq!(phase1.compute(&small(3), 0).unwrap().n_states(), 3);
+    assert_eq!(phase1.get(0).unwrap().n_blocks(), 3);
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 

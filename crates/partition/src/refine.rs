@@ -577,7 +577,33 @@ impl<'p> Refiner<'p> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hirl_mdp::FiniteMdp;
+    use crate::phases::initial_blocks_of;
+    use hirl_mdp::random::strategies::arb_mdp;
+    use hirl_mdp::{FiniteMdp, Mdp};
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        /// The subtraction rule of δ = 0 needs no help from the plain rule that
+        /// [`refine`] keeps for rounding: alone it reaches the partition the plain rule
+        /// reaches, stable by the direct check.
+        #[test]
+        fn the_exact_rule_alone_reaches_the_coarsest_stable_partition(m in arb_mdp(20, 3)) {
+            let d = Dynamics::with_primitives(&m, 0.9).unwrap();
+            let choices: Vec<usize> = (0..m.n_actions()).collect();
+            let init = initial_blocks_of(&d, &choices).unwrap();
+            let preds = Preds::new(&d, &choices);
+            let mut exact = Refiner::new(&preds, init.ranks(), init.n_blocks());
+            exact.run(true, TRANSITION_TOLERANCE);
+            prop_assert!(exact.stable(&d, &choices, TRANSITION_TOLERANCE));
+            let mut plain = Refiner::new(&preds, init.ranks(), init.n_blocks());
+            plain.run(false, TRANSITION_TOLERANCE);
+            let canonical = |r: &Refiner| CanonicalPartition::from_dense(r.labels(), r.n_blocks()).unwrap();
+            let (a, b) = (canonical(&exact), canonical(&plain));
+            prop_assert_eq!(a.partition(), b.partition());
+        }
+    }
 
     /// 0 and 1 reach the terminal state 3 with probabilities 1/2 and 3/4 (else they move
     /// to 2), 2 stays; with γ = 1/2 their discounted weights into {3} differ by 1/8.
@@ -614,7 +640,13 @@ mod tests {
         let at = refine(&d, &[0], &initial, 0.125).unwrap();
         assert_eq!(at.blocks.n_blocks(), 3);
         assert_eq!(at.blocks.rank(StateId(0)), at.blocks.rank(StateId(1)));
+        // no split at δ = 1/8: each initial block serves once as a splitter, and {2} and
+        // {3} read the five entries of F into them; below it, {0, 1} splits once
+        assert_eq!((at.splits, at.splitters), (0, 3));
+        assert_eq!(at.scanned, 5);
         let below = refine(&d, &[0], &initial, 0.12).unwrap();
         assert_eq!(below.blocks.n_blocks(), 4);
+        assert_eq!(below.splits, 1);
+        assert!(below.splitters >= 4 && below.scanned >= 5, "{below:?}");
     }
 }

@@ -38,9 +38,9 @@ pub struct RewardViolation {
     pub spread: f64,
 }
 
-/// The largest violation of δ-stability (equation 8) of `partition` for the given choices,
-/// or `None` when every block is δ-stable with respect to every block (up to
-/// [`TRANSITION_TOLERANCE`]).
+/// The largest violation of δ-stability (equation 8) of `partition` for the given choices
+/// (of equal spreads, the first by choice, block and target), or `None` when every block
+/// is δ-stable with respect to every block (up to [`TRANSITION_TOLERANCE`]).
 ///
 /// # Errors
 /// Invalid `delta`, choice list or partition size.
@@ -110,7 +110,7 @@ pub(crate) fn reward_threshold(dynamics: &Dynamics, choices: &[usize], epsilon: 
 }
 
 /// The largest violation of ε reward homogeneity (equation 9) of `partition` for the
-/// given choices, or `None` when in every block `|R(s,c) − R(s',c)| ≤ ε` (up to
+/// given choices (of equal spreads, the first by choice and block), or `None` when in every block `|R(s,c) − R(s',c)| ≤ ε` (up to
 /// [`REWARD_TOLERANCE`]) wherever the choice is available.
 ///
 /// # Errors

@@ -6,7 +6,9 @@ mod common;
 use common::lifted_mdp;
 use hirl_mdp::random::strategies::arb_mdp;
 use hirl_mdp::{ActionId, BlockId, Choice, FiniteMdp, Mdp, Partition, StateId, ValueIteration};
-use hirl_partition::{AbstractSmdp, Dynamics, PartitionError, PartitionParams, build_partition, epsilon_p, theorem2};
+use hirl_partition::{
+    AbstractSmdp, Dynamics, PartitionError, PartitionParams, build_partition, epsilon_p, theorem2, theorem2_bound,
+};
 use proptest::prelude::*;
 
 const GAMMA: f64 = 0.9;
@@ -79,6 +81,57 @@ proptest! {
         prop_assert!(t2.within_bound, "{:?}", t2);
         prop_assert!((t2.epsilon_p - epsilon_p(&p, &sol.values)).abs() < 1e-15);
     }
+}
+
+#[test]
+fn epsilon_p_is_half_the_largest_spread_inside_a_block() {
+    let p = Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+    // spreads 3, 1 and 0
+    assert_eq!(epsilon_p(&p, &[1.0, 4.0, -2.0, -1.0, 7.0]), 1.5);
+    assert_eq!(epsilon_p(&Partition::discrete(3).unwrap(), &[1.0, 5.0, 9.0]), 0.0);
+    // 2 (1 + γ/(1−γ)) ε_P = 2 ε_P / (1 − γ)
+    assert!((theorem2_bound(1.5, 0.9) - 30.0).abs() < 1e-12);
+    assert!((theorem2_bound(1.5, 0.5) - 6.0).abs() < 1e-12);
+}
+
+/// Two actions that end in the terminal state 0 with one reward each, per state.
+fn one_step(rewards: &[(f64, f64)]) -> FiniteMdp {
+    let mut b = FiniteMdp::builder(rewards.len() + 1, 2);
+    for (i, &(a, c)) in rewards.iter().enumerate() {
+        b.transition(i + 1, 0, 0, 1.0, a).transition(i + 1, 1, 0, 1.0, c);
+    }
+    b.terminal(0);
+    b.build().unwrap()
+}
+
+#[test]
+fn theorem_2_tolerances_follow_the_values_and_the_solution() {
+    // blocks {1, 2} and {3, 4} of states whose best actions differ: in the first by 1e-5,
+    // inside the check's tolerance of 1e-6 · max |V*| = 1e-4; in the second by 1
+    let m = one_step(&[
+        (100.0, 100.0 - 1e-5),
+        (100.0 - 1e-5, 100.0),
+        (100.0, 99.0),
+        (99.0, 100.0),
+    ]);
+    let d = Dynamics::with_primitives(&m, GAMMA).unwrap();
+    let v = ValueIteration::new(GAMMA).epsilon(1e-12).solve(&m).unwrap().values;
+    let smdp = AbstractSmdp::new(&d, &Partition::from_labels(&[0, 1, 1, 2, 2]).unwrap(), &[0, 1]).unwrap();
+    let t2 = theorem2(&d, &smdp, &v, 1e-12).unwrap();
+    assert_eq!(t2.blocks_without_common_optimum, 1, "{t2:?}");
+    assert!((t2.loss - 0.5).abs() < 1e-9 && !t2.within_bound, "{t2:?}");
+    // values of scale 1 and a loss of 5e-6 over a bound of 0: inside the slack the
+    // tolerance of the block solution allows, 1e-6 · γ/(1 − γ) + 1e-6 ≈ 1e-5, when the
+    // blocks are solved to 1e-6
+    let m = one_step(&[(1.0, 1.0 - 1e-5), (1.0 - 1e-5, 1.0)]);
+    let d = Dynamics::with_primitives(&m, GAMMA).unwrap();
+    let v = ValueIteration::new(GAMMA).epsilon(1e-12).solve(&m).unwrap().values;
+    let smdp = AbstractSmdp::new(&d, &Partition::from_labels(&[0, 1, 1]).unwrap(), &[0, 1]).unwrap();
+    let loose = theorem2(&d, &smdp, &v, 1e-6).unwrap();
+    assert_eq!((loose.epsilon_p, loose.bound), (0.0, 0.0));
+    assert!((loose.loss - 5e-6).abs() < 1e-9 && loose.within_bound, "{loose:?}");
+    let tight = theorem2(&d, &smdp, &v, 1e-12).unwrap();
+    assert!(!tight.within_bound, "{tight:?}");
 }
 
 #[test]
@@ -162,4 +215,42 @@ fn abstract_models_average_over_the_block() {
             choice: 0
         }
     );
+}
+
+#[test]
+fn theorem_3_follows_an_option_until_it_stops() {
+    use hirl_mdp::{DeterministicPolicy, MarkovOption, OptionId, StateSet};
+    use hirl_partition::theorem3;
+    // a chain 0 → 1 → 2 → 3 (the goal) by action 0; action 1 stays; action 2 moves 1 to 2
+    // with probability 1/2, else stays
+    let mut b = FiniteMdp::builder(4, 3);
+    for s in 0..3 {
+        b.transition(s, 0, s + 1, 1.0, 0.0).transition(s, 1, s, 1.0, 0.0);
+    }
+    b.transition(1, 2, 2, 0.5, 0.0)
+        .transition(1, 2, 1, 0.5, 0.0)
+        .terminal(3);
+    let m = b.build().unwrap();
+    // from 0, an option runs action 0 and stops in 1 with probability 1/2, in 2 for sure
+    let start = StateSet::from_states(4, [StateId(0)]).unwrap();
+    let go = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(ActionId(0)), Some(ActionId(0)), None]);
+    let option = MarkovOption::new(&m, start, go, vec![0.0, 0.5, 1.0, 1.0]).unwrap();
+    let choices = vec![
+        vec![Choice::Option(OptionId(0))],
+        vec![Choice::Primitive(ActionId(2))],
+        vec![Choice::Primitive(ActionId(0))],
+        vec![],
+    ];
+    let goal = StateSet::from_states(4, [StateId(3)]).unwrap();
+    let g = 0.9;
+    let t3 = theorem3(&m, &[option], &choices, &goal, g, 0.7).unwrap();
+    // at a decision: h(2) = γ, h(1) = γ (h(2) + h(1)) / 2; the option in 1 goes on to 2,
+    // where it stops: γ h(2); from 0 it enters 1 and stops or goes on with 1/2 each
+    let h2 = g;
+    let h1 = 0.5 * g * h2 / (1.0 - 0.5 * g);
+    let h0 = g * (0.5 * h1 + 0.5 * g * h2);
+    assert!(t3.converged);
+    assert_eq!((t3.goal_states, t3.states_with_path, t3.satisfied), (1, 3, 2));
+    assert!((t3.min_reach - h0).abs() < 1e-10, "{} against {h0}", t3.min_reach);
+    assert!(!t3.holds && h0 < 0.7 && h1 > 0.7);
 }

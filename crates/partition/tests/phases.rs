@@ -126,6 +126,63 @@ fn parameters_and_cached_partitions_are_checked() {
     assert_eq!(phase1.get(0).unwrap().n_blocks(), 3);
 }
 
+#[test]
+fn the_checks_report_the_largest_violation() {
+    use hirl_mdp::BlockId;
+    use hirl_partition::{RewardViolation, TransitionViolation};
+    // 0 and 1 reach the terminal 3 with probabilities 1/2 and 3/4, else move to 2, which
+    // stays; rewards 1, 2 and 0; with γ = 1/2, 0, 1 and 2 put 1/4, 3/8 and 0 into {3},
+    // and 1/4, 1/8 and 1/2 into {0, 1, 2}: spreads of 3/8 both
+    let mut b = FiniteMdp::builder(4, 1);
+    b.transition(0, 0, 3, 0.5, 1.0).transition(0, 0, 2, 0.5, 1.0);
+    b.transition(1, 0, 3, 0.75, 2.0).transition(1, 0, 2, 0.25, 2.0);
+    b.transition(2, 0, 2, 1.0, 0.0).terminal(3);
+    let d = Dynamics::with_primitives(&b.build().unwrap(), 0.5).unwrap();
+    let p = hirl_mdp::Partition::from_labels(&[0, 0, 0, 1]).unwrap();
+    // of equal spreads, the first target
+    assert_eq!(
+        transition_violation(&d, &[0], &p, 0.3).unwrap(),
+        Some(TransitionViolation {
+            choice: 0,
+            block: BlockId(0),
+            target: BlockId(0),
+            spread: 0.375
+        })
+    );
+    assert_eq!(transition_violation(&d, &[0], &p, 0.375).unwrap(), None);
+    // {0, 1} alone: 1/4 against 1/8 into {2}, 1/4 against 3/8 into {3}
+    let q = hirl_mdp::Partition::from_labels(&[0, 0, 1, 2]).unwrap();
+    let v = transition_violation(&d, &[0], &q, 0.1).unwrap().unwrap();
+    assert_eq!((v.block, v.target, v.spread), (BlockId(0), BlockId(1), 0.125));
+    assert_eq!(transition_violation(&d, &[0], &q, 0.125).unwrap(), None);
+    // rewards 1, 2 and 0 in one block, 1 and 2 in the other
+    assert_eq!(
+        reward_violation(&d, &[0], &p, 1.5).unwrap(),
+        Some(RewardViolation {
+            choice: 0,
+            block: BlockId(0),
+            spread: 2.0
+        })
+    );
+    assert_eq!(reward_violation(&d, &[0], &p, 2.0).unwrap(), None);
+    assert_eq!(reward_violation(&d, &[0], &q, 1.0).unwrap(), None);
+    assert_eq!(reward_violation(&d, &[0], &q, 0.5).unwrap().unwrap().spread, 1.0);
+    // the rounding allowance grows with the rewards: 5e-4 apart at 10⁶ is equal, at 1 not
+    let mut b = FiniteMdp::builder(3, 1);
+    b.transition(0, 0, 2, 1.0, 1e6)
+        .transition(1, 0, 2, 1.0, 1e6 + 5e-4)
+        .terminal(2);
+    let big = Dynamics::with_primitives(&b.build().unwrap(), 0.5).unwrap();
+    let pair = hirl_mdp::Partition::from_labels(&[0, 0, 1]).unwrap();
+    assert_eq!(reward_violation(&big, &[0], &pair, 0.0).unwrap(), None);
+    let mut b = FiniteMdp::builder(3, 1);
+    b.transition(0, 0, 2, 1.0, 1.0)
+        .transition(1, 0, 2, 1.0, 1.0 + 5e-4)
+        .terminal(2);
+    let small = Dynamics::with_primitives(&b.build().unwrap(), 0.5).unwrap();
+    assert!(reward_violation(&small, &[0], &pair, 0.0).unwrap().is_some());
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(128))]
 

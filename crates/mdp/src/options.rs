@@ -877,6 +877,14 @@ mod tests {
         assert!((de.transitions(StateId(1))[0].1 - f).abs() < 1e-12);
         // R = −E[1 + γ + … + γ^{k−1}] = −(1 − E[γ^k]) / (1 − γ)
         assert!((de.reward(StateId(1)) + (1.0 - f) / (1.0 - g)).abs() < 1e-12);
+        // the iteration limit is kept: the slip makes every sweep change F
+        let capped = ModelMethod::Iterative {
+            tolerance: 1e-13,
+            max_iterations: 3,
+        };
+        let short = OptionModel::compute(&mdp, &o, 0.9, capped).unwrap();
+        assert_eq!((short.iterations, short.converged), (3, false));
+        assert!(short.residual > 1e-13 && it.iterations > 3);
     }
 
     #[test]
@@ -969,5 +977,36 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(err, MdpError::EmptyInitiation);
+        // the policy must take actions the model offers where the option is in control
+        let mut b = FiniteMdp::builder(3, 2);
+        b.transition(0, 0, 1, 1.0, 0.0).transition(0, 1, 0, 1.0, 0.0);
+        b.transition(1, 0, 2, 1.0, 0.0).terminal(2);
+        let m = b.build().unwrap();
+        let init = StateSet::from_states(3, [StateId(0)]).unwrap();
+        for (second, action) in [(ActionId(1), ActionId(1)), (ActionId(7), ActionId(7))] {
+            let policy = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(second), None]);
+            let err = MarkovOption::new(&m, init.clone(), policy, vec![0.0, 0.0, 1.0]).unwrap_err();
+            assert_eq!(
+                err,
+                MdpError::UnavailableAction {
+                    state: StateId(1),
+                    action
+                }
+            );
+        }
+    }
+
+    #[test]
+    fn primitive_options_start_where_their_action_is_offered() {
+        let mdp = corridor();
+        let right = MarkovOption::primitive(&mdp, ActionId(0)).unwrap();
+        assert_eq!(
+            right.initiation().iter().collect::<Vec<_>>(),
+            [StateId(0), StateId(1), StateId(2)]
+        );
+        assert_eq!(right.n_states(), 4);
+        assert!((0..4).all(|s| right.beta(StateId(s)) == 1.0));
+        let model = OptionModel::compute(&mdp, &right, 0.9, ModelMethod::Dense).unwrap();
+        assert_eq!(model.n_states(), 4);
     }
 }

@@ -997,6 +997,44 @@ mod tests {
     }
 
     #[test]
+    fn rows_differ_by_their_largest_entry_difference() {
+        let row = |v: &[(u32, f64)]| v.iter().map(|&(s, f)| (StateId(s), f)).collect::<Vec<_>>();
+        let a = row(&[(0, 0.5), (2, 0.25), (3, 0.1)]);
+        let b = row(&[(1, 0.125), (2, 0.75), (5, 0.0625)]);
+        // 0 and 3 only in a, 1 and 5 only in b, 2 in both: |0.25 − 0.75| is the largest
+        assert_eq!(row_distance(&a, &b), 0.5);
+        assert_eq!(row_distance(&b, &a), 0.5);
+        assert_eq!(row_distance(&a, &a), 0.0);
+        assert_eq!(row_distance(&a, &[]), 0.5);
+        assert_eq!(row_distance(&[], &b), 0.75);
+        // an entry of one row alone counts in full, wherever it sits
+        assert_eq!(row_distance(&row(&[(4, 0.9)]), &b), 0.9);
+        assert_eq!(row_distance(&b, &row(&[(4, 0.9)])), 0.9);
+        assert_eq!(row_distance(&row(&[(2, 0.75), (9, 0.3)]), &b), 0.3);
+    }
+
+    #[test]
+    fn without_rewards_the_iteration_still_runs_until_f_settles() {
+        // the corridor's model with every reward 0: only F changes from sweep to sweep
+        let mut b = FiniteMdp::builder(4, 2);
+        for s in 0..3 {
+            b.transition(s, 0, s + 1, 0.8, 0.0).transition(s, 0, s, 0.2, 0.0);
+            b.transition(s, 1, s.saturating_sub(1), 1.0, 0.0);
+        }
+        let mdp = b.terminal(3).build().unwrap();
+        let o = go_right_until(&mdp, 2);
+        let it = OptionModel::compute(&mdp, &o, 0.9, ModelMethod::default()).unwrap();
+        let de = OptionModel::compute(&mdp, &o, 0.9, ModelMethod::Dense).unwrap();
+        assert!(it.converged && it.iterations > 10, "{it:?}");
+        for s in StateId::all(4) {
+            assert_eq!(it.transitions(s).len(), de.transitions(s).len());
+            for (a, b) in it.transitions(s).iter().zip(de.transitions(s)) {
+                assert!(a.0 == b.0 && (a.1 - b.1).abs() < 1e-12, "{s:?}: {a:?} against {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn primitive_options_start_where_their_action_is_offered() {
         let mdp = corridor();
         let right = MarkovOption::primitive(&mdp, ActionId(0)).unwrap();

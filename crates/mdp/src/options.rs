@@ -1035,6 +1035,29 @@ mod tests {
     }
 
     #[test]
+    fn dense_models_refuse_domains_past_their_limit() {
+        // a chain of DENSE_LIMIT + 2 states and an option that runs from 0 to its end
+        let n = DENSE_LIMIT + 2;
+        let mut b = FiniteMdp::builder(n, 1);
+        for s in 0..n - 1 {
+            b.transition(s, 0, s + 1, 1.0, -1.0);
+        }
+        let mdp = b.terminal(n - 1).build().unwrap();
+        let init = StateSet::from_states(n, [StateId(0)]).unwrap();
+        let right = DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect());
+        let o = MarkovOption::new(&mdp, init, right, vec![0.0; n]).unwrap();
+        assert_eq!(o.domain().len(), DENSE_LIMIT + 1);
+        assert_eq!(
+            OptionModel::compute(&mdp, &o, 0.9, ModelMethod::Dense).unwrap_err(),
+            MdpError::TooLarge {
+                what: "dense option model",
+                n: DENSE_LIMIT + 1,
+                limit: DENSE_LIMIT
+            }
+        );
+    }
+
+    #[test]
     fn primitive_options_start_where_their_action_is_offered() {
         let mdp = corridor();
         let right = MarkovOption::primitive(&mdp, ActionId(0)).unwrap();

@@ -916,6 +916,10 @@ mod tests {
     fn smdp_values_with_primitives_equal_mdp_values() {
         let mdp = corridor();
         let smdp = Smdp::new(&mdp, vec![go_right_until(&mdp, 2), go_right_until(&mdp, 3)], true).unwrap();
+        assert!(smdp.has_primitives() && smdp.options().len() == 2 && smdp.n_choices() == 4);
+        assert_eq!(smdp.options()[1], go_right_until(&mdp, 3));
+        let options_only = Smdp::new(&mdp, vec![go_right_until(&mdp, 3)], false).unwrap();
+        assert!(!options_only.has_primitives() && options_only.n_choices() == 1);
         let models = smdp.option_models(0.95, ModelMethod::Dense).unwrap();
         let sol = smdp.value_iteration(&models, 0.95, 1e-12, 100_000).unwrap();
         let flat = ValueIteration::new(0.95).epsilon(1e-12).solve(&mdp).unwrap();

@@ -41,13 +41,15 @@ fn initial_blocks_separate_the_states_that_reach_the_subgoal() {
         vec![StateId(4)],
     ];
     assert_eq!(blocks.partition().blocks(), expected.as_slice());
-    // a terminal state is a block of its own kind, ranked first
+    // a terminal state is a block of its own kind, ranked first, apart from the states
+    // where the option can do nothing (4)
     let mut terminal = StateSet::empty(5);
-    terminal.insert(StateId(4));
+    terminal.insert(StateId(3));
     let d = Dynamics::new(0.9, terminal, d.choices().to_vec()).unwrap();
     let ranks = initial_blocks(&d, 0).unwrap();
-    assert_eq!(ranks.n_blocks(), 4);
-    assert_eq!(ranks.rank(StateId(4)), 0);
+    assert_eq!(ranks.partition().blocks(), expected.as_slice());
+    assert_eq!(ranks.rank(StateId(3)), 0);
+    assert_eq!(ranks.rank(StateId(4)), 1);
 }
 
 #[test]

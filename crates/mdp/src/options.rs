@@ -951,6 +951,70 @@ mod tests {
     }
 
     #[test]
+    fn execution_reports_each_run_and_stops_at_random_where_beta_says() {
+        // 0 → 1 → 2 → 3 (terminal), −2 a step; the option stops on entering 1 with
+        // probability 1/4, in 2 for sure
+        let mut b = FiniteMdp::builder(4, 1);
+        for s in 0..3 {
+            b.transition(s, 0, s + 1, 1.0, -2.0);
+        }
+        let mdp = b.terminal(3).build().unwrap();
+        let init = StateSet::from_states(4, [StateId(0)]).unwrap();
+        let right = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(ActionId(0)), Some(ActionId(0)), None]);
+        let o = MarkovOption::new(&mdp, init, right, vec![0.0, 0.25, 1.0, 1.0]).unwrap();
+        let smdp = Smdp::new(&mdp, vec![o], true).unwrap();
+        let g = 0.9;
+        let mut rng = rng_stream(6, 0);
+        let n = 4000;
+        let mut early = 0;
+        for _ in 0..n {
+            let out = smdp
+                .execute(StateId(0), Choice::Option(OptionId(0)), g, 100, &mut rng)
+                .unwrap();
+            let expected = if out.next == StateId(1) {
+                early += 1;
+                (1, -2.0, -2.0, g)
+            } else {
+                (2, -2.0 - 2.0 * g, -4.0, g * g)
+            };
+            assert_eq!((out.steps, out.reward, out.total_reward, out.discount), expected);
+            assert!(!out.done);
+        }
+        // 1000 expected, binomial standard deviation about 27
+        assert!((880..1120).contains(&early), "{early} of {n} stopped in 1");
+        // a primitive action stops after its one step; the last step into 3 ends the episode
+        let out = smdp
+            .execute(StateId(2), Choice::Primitive(ActionId(0)), g, 100, &mut rng)
+            .unwrap();
+        assert_eq!((out.next, out.steps, out.done, out.reward), (StateId(3), 1, true, -2.0));
+    }
+
+    #[test]
+    fn smdp_value_iteration_keeps_its_limit_and_picks_the_first_best_choice() {
+        // in 0: action 0 pays 0, actions 1 and 2 pay 5, all end in the terminal 1
+        let mut b = FiniteMdp::builder(2, 3);
+        b.transition(0, 0, 1, 1.0, 0.0)
+            .transition(0, 1, 1, 1.0, 5.0)
+            .transition(0, 2, 1, 1.0, 5.0);
+        let mdp = b.terminal(1).build().unwrap();
+        let smdp = Smdp::new(&mdp, vec![], true).unwrap();
+        assert!(!smdp.is_available(StateId(1), Choice::Primitive(ActionId(0))));
+        assert!(!smdp.is_available(StateId(2), Choice::Primitive(ActionId(0))));
+        let sol = smdp.value_iteration(&[], 0.9, 1e-12, 100).unwrap();
+        assert_eq!(sol.values, vec![5.0, 0.0]);
+        assert_eq!(sol.policy, vec![Some(Choice::Primitive(ActionId(1))), None]);
+        // the corridor needs more than one sweep
+        let corridor = corridor();
+        let smdp = Smdp::new(&corridor, vec![go_right_until(&corridor, 3)], false).unwrap();
+        assert!(!smdp.is_available(StateId(0), Choice::Primitive(ActionId(0))));
+        let models = smdp.option_models(0.9, ModelMethod::Dense).unwrap();
+        let one = smdp.value_iteration(&models, 0.9, 1e-12, 1).unwrap();
+        assert_eq!((one.iterations, one.converged), (1, false));
+        let all = smdp.value_iteration(&models, 0.9, 1e-12, 100).unwrap();
+        assert!(all.converged && all.iterations > 1);
+    }
+
+    #[test]
     fn option_validation() {
         let mdp = corridor();
         let actions: Vec<Option<ActionId>> = vec![Some(ActionId(0)), None, None, None];

@@ -633,6 +633,22 @@ mod tests {
     }
 
     #[test]
+    fn the_direct_check_counts_a_missing_entry_as_weight_zero() {
+        // 0 moves to 2 or 3, 1 to 2 or 4, with 1/2 each; 2, 3 and 4 are terminal; γ = 1/2
+        let mut b = FiniteMdp::builder(5, 1);
+        b.transition(0, 0, 2, 0.5, 0.0).transition(0, 0, 3, 0.5, 0.0);
+        b.transition(1, 0, 2, 0.5, 0.0).transition(1, 0, 4, 0.5, 0.0);
+        let d = Dynamics::with_primitives(&b.terminal(2).terminal(3).terminal(4).build().unwrap(), 0.5).unwrap();
+        let preds = Preds::new(&d, &[0]);
+        // {0, 1} agree on {2} (1/4 each) but only 0 enters {3} and only 1 enters {4}
+        let initial = CanonicalPartition::from_keys(&[0, 0, 1, 2, 3]).unwrap();
+        let r = Refiner::new(&preds, initial.ranks(), initial.n_blocks());
+        assert!(!r.stable(&d, &[0], TRANSITION_TOLERANCE));
+        assert!(!r.stable(&d, &[0], 0.24));
+        assert!(r.stable(&d, &[0], 0.26));
+    }
+
+    #[test]
     fn weights_exactly_delta_apart_stay_together() {
         let d = dynamics();
         // {0, 1} against {2} and {3}: weights into {3} 1/4 and 3/8, into {2} 1/4 and 1/8

@@ -169,6 +169,31 @@ fn the_checks_report_the_largest_violation() {
     assert_eq!(reward_violation(&d, &[0], &p, 2.0).unwrap(), None);
     assert_eq!(reward_violation(&d, &[0], &q, 1.0).unwrap(), None);
     assert_eq!(reward_violation(&d, &[0], &q, 0.5).unwrap().unwrap().spread, 1.0);
+    // the largest of several violations, the first of equal ones
+    let mut b = FiniteMdp::builder(5, 1);
+    for (s, r) in [0.0, 1.0, 0.0, 3.0].into_iter().enumerate() {
+        b.transition(s, 0, 4, 1.0, r);
+    }
+    let d4 = Dynamics::with_primitives(&b.terminal(4).build().unwrap(), 0.5).unwrap();
+    let pairs = hirl_mdp::Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
+    let worst = reward_violation(&d4, &[0], &pairs, 0.5).unwrap().unwrap();
+    assert_eq!((worst.block, worst.spread), (BlockId(1), 3.0));
+    let mut b = FiniteMdp::builder(5, 1);
+    for (s, r) in [0.0, 1.0, 0.0, 1.0].into_iter().enumerate() {
+        b.transition(s, 0, 4, 1.0, r);
+    }
+    let even = Dynamics::with_primitives(&b.terminal(4).build().unwrap(), 0.5).unwrap();
+    let worst = reward_violation(&even, &[0], &pairs, 0.5).unwrap().unwrap();
+    assert_eq!((worst.block, worst.spread), (BlockId(0), 1.0));
+    // a state that does not enter a block puts weight 0 there: 0 enters 3 and 1 enters 4
+    let mut b = FiniteMdp::builder(5, 1);
+    b.transition(0, 0, 2, 0.5, 0.0).transition(0, 0, 3, 0.5, 0.0);
+    b.transition(1, 0, 2, 0.5, 0.0).transition(1, 0, 4, 0.5, 0.0);
+    let apart = Dynamics::with_primitives(&b.terminal(2).terminal(3).terminal(4).build().unwrap(), 0.5).unwrap();
+    let singles = hirl_mdp::Partition::from_labels(&[0, 0, 1, 2, 3]).unwrap();
+    let v = transition_violation(&apart, &[0], &singles, 0.2).unwrap().unwrap();
+    assert_eq!((v.block, v.target, v.spread), (BlockId(0), BlockId(2), 0.25));
+    assert_eq!(transition_violation(&apart, &[0], &singles, 0.25).unwrap(), None);
     // the rounding allowance grows with the rewards: 5e-4 apart at 10⁶ is equal, at 1 not
     let mut b = FiniteMdp::builder(3, 1);
     b.transition(0, 0, 2, 1.0, 1e6)

@@ -1062,6 +1062,9 @@ mod tests {
                 }
             );
         }
+        // a primitive option starts only where its action is offered
+        let stay = MarkovOption::primitive(&m, ActionId(1)).unwrap();
+        assert_eq!(stay.initiation().iter().collect::<Vec<_>>(), [StateId(0)]);
     }
 
     #[test]

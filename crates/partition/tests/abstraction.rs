@@ -254,3 +254,28 @@ fn theorem_3_follows_an_option_until_it_stops() {
     assert!((t3.min_reach - h0).abs() < 1e-10, "{} against {h0}", t3.min_reach);
     assert!(!t3.holds && h0 < 0.7 && h1 > 0.7);
 }
+
+#[test]
+fn theorem_3_ends_paths_where_episodes_end_and_refuses_unavailable_actions() {
+    use hirl_mdp::StateSet;
+    use hirl_partition::theorem3;
+    // from 0, action 0 reaches 1 and ends the episode (done) though 1 is not terminal,
+    // action 1 reaches 1 and goes on; 1 → 2, the goal, by action 0
+    let mut b = FiniteMdp::builder(3, 2);
+    b.transition_done(0, 0, 1, 1.0, 0.0, true).transition(0, 1, 1, 1.0, 0.0);
+    b.transition(1, 0, 2, 1.0, 0.0).terminal(2);
+    let m = b.build().unwrap();
+    let goal = StateSet::from_states(3, [StateId(2)]).unwrap();
+    let (go, on) = (Choice::Primitive(ActionId(0)), Choice::Primitive(ActionId(1)));
+    // offered only action 0 in 0, the goal is out of reach from there
+    let t3 = theorem3(&m, &[], &[vec![go], vec![go], vec![]], &goal, 0.9, 0.5).unwrap();
+    assert_eq!((t3.states_with_path, t3.satisfied, t3.min_reach), (2, 1, 0.0));
+    let t3 = theorem3(&m, &[], &[vec![go, on], vec![go], vec![]], &goal, 0.9, 0.5).unwrap();
+    assert!(t3.holds && (t3.min_reach - 0.81).abs() < 1e-12, "{t3:?}");
+    // action 1 is in range but not offered in 1
+    let err = theorem3(&m, &[], &[vec![go], vec![on], vec![]], &goal, 0.9, 0.5).unwrap_err();
+    assert!(
+        matches!(err, PartitionError::UnavailableChoice { state: StateId(1), .. }),
+        "{err:?}"
+    );
+}

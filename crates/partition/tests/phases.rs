@@ -170,20 +170,23 @@ fn the_checks_report_the_largest_violation() {
     assert_eq!(reward_violation(&d, &[0], &q, 1.0).unwrap(), None);
     assert_eq!(reward_violation(&d, &[0], &q, 0.5).unwrap().unwrap().spread, 1.0);
     // the largest of several violations, the first of equal ones
-    let mut b = FiniteMdp::builder(5, 1);
-    for (s, r) in [0.0, 1.0, 0.0, 3.0].into_iter().enumerate() {
-        b.transition(s, 0, 4, 1.0, r);
-    }
-    let d4 = Dynamics::with_primitives(&b.terminal(4).build().unwrap(), 0.5).unwrap();
+    // states 0.. end in the last state with one reward each
+    let ending = |rewards: &[f64]| {
+        let n = rewards.len();
+        let mut b = FiniteMdp::builder(n + 1, 1);
+        for (s, &r) in rewards.iter().enumerate() {
+            b.transition(s, 0, n, 1.0, r);
+        }
+        Dynamics::with_primitives(&b.terminal(n).build().unwrap(), 0.5).unwrap()
+    };
     let pairs = hirl_mdp::Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
-    let worst = reward_violation(&d4, &[0], &pairs, 0.5).unwrap().unwrap();
+    let worst = reward_violation(&ending(&[0.0, 1.0, 0.0, 3.0]), &[0], &pairs, 0.5)
+        .unwrap()
+        .unwrap();
     assert_eq!((worst.block, worst.spread), (BlockId(1), 3.0));
-    let mut b = FiniteMdp::builder(5, 1);
-    for (s, r) in [0.0, 1.0, 0.0, 1.0].into_iter().enumerate() {
-        b.transition(s, 0, 4, 1.0, r);
-    }
-    let even = Dynamics::with_primitives(&b.terminal(4).build().unwrap(), 0.5).unwrap();
-    let worst = reward_violation(&even, &[0], &pairs, 0.5).unwrap().unwrap();
+    let worst = reward_violation(&ending(&[0.0, 1.0, 0.0, 1.0]), &[0], &pairs, 0.5)
+        .unwrap()
+        .unwrap();
     assert_eq!((worst.block, worst.spread), (BlockId(0), 1.0));
     // a state that does not enter a block puts weight 0 there: 0 enters 3 and 1 enters 4
     let mut b = FiniteMdp::builder(5, 1);
@@ -195,19 +198,16 @@ fn the_checks_report_the_largest_violation() {
     assert_eq!((v.block, v.target, v.spread), (BlockId(0), BlockId(2), 0.25));
     assert_eq!(transition_violation(&apart, &[0], &singles, 0.25).unwrap(), None);
     // the rounding allowance grows with the rewards: 5e-4 apart at 10⁶ is equal, at 1 not
-    let mut b = FiniteMdp::builder(3, 1);
-    b.transition(0, 0, 2, 1.0, 1e6)
-        .transition(1, 0, 2, 1.0, 1e6 + 5e-4)
-        .terminal(2);
-    let big = Dynamics::with_primitives(&b.build().unwrap(), 0.5).unwrap();
     let pair = hirl_mdp::Partition::from_labels(&[0, 0, 1]).unwrap();
-    assert_eq!(reward_violation(&big, &[0], &pair, 0.0).unwrap(), None);
-    let mut b = FiniteMdp::builder(3, 1);
-    b.transition(0, 0, 2, 1.0, 1.0)
-        .transition(1, 0, 2, 1.0, 1.0 + 5e-4)
-        .terminal(2);
-    let small = Dynamics::with_primitives(&b.build().unwrap(), 0.5).unwrap();
-    assert!(reward_violation(&small, &[0], &pair, 0.0).unwrap().is_some());
+    assert_eq!(
+        reward_violation(&ending(&[1e6, 1e6 + 5e-4]), &[0], &pair, 0.0).unwrap(),
+        None
+    );
+    assert!(
+        reward_violation(&ending(&[1.0, 1.0 + 5e-4]), &[0], &pair, 0.0)
+            .unwrap()
+            .is_some()
+    );
 }
 
 proptest! {

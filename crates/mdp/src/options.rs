@@ -839,13 +839,29 @@ mod tests {
 
     /// A corridor 0 - 1 - 2 - 3 (terminal) with slip: "right" moves right w.p. 0.8, stays w.p. 0.2.
     fn corridor() -> FiniteMdp {
+        corridor_paying(-1.0)
+    }
+
+    /// [`corridor`] with `reward` on every move.
+    fn corridor_paying(reward: f64) -> FiniteMdp {
         let mut b = FiniteMdp::builder(4, 2);
         for s in 0..3 {
-            b.transition(s, 0, s + 1, 0.8, -1.0).transition(s, 0, s, 0.2, -1.0);
-            b.transition(s, 1, s.saturating_sub(1), 1.0, -1.0);
+            b.transition(s, 0, s + 1, 0.8, reward).transition(s, 0, s, 0.2, reward);
+            b.transition(s, 1, s.saturating_sub(1), 1.0, reward);
         }
         b.terminal(3).initial_state(0);
         b.build().unwrap()
+    }
+
+    /// A chain 0 → 1 → … → n − 1 (terminal) by its one action, `reward` a step, and the
+    /// policy that takes it wherever it can.
+    fn chain(n: usize, reward: f64) -> (FiniteMdp, DeterministicPolicy) {
+        let mut b = FiniteMdp::builder(n, 1);
+        for s in 0..n - 1 {
+            b.transition(s, 0, s + 1, 1.0, reward);
+        }
+        let right = (0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect();
+        (b.terminal(n - 1).build().unwrap(), DeterministicPolicy::new(right))
     }
 
     fn go_right_until(mdp: &FiniteMdp, goal: usize) -> MarkovOption {
@@ -954,13 +970,8 @@ mod tests {
     fn execution_reports_each_run_and_stops_at_random_where_beta_says() {
         // 0 → 1 → 2 → 3 (terminal), −2 a step; the option stops on entering 1 with
         // probability 1/4, in 2 for sure
-        let mut b = FiniteMdp::builder(4, 1);
-        for s in 0..3 {
-            b.transition(s, 0, s + 1, 1.0, -2.0);
-        }
-        let mdp = b.terminal(3).build().unwrap();
+        let (mdp, right) = chain(4, -2.0);
         let init = StateSet::from_states(4, [StateId(0)]).unwrap();
-        let right = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(ActionId(0)), Some(ActionId(0)), None]);
         let o = MarkovOption::new(&mdp, init, right, vec![0.0, 0.25, 1.0, 1.0]).unwrap();
         let smdp = Smdp::new(&mdp, vec![o], true).unwrap();
         let g = 0.9;
@@ -1051,8 +1062,8 @@ mod tests {
         b.transition(1, 0, 2, 1.0, 0.0).terminal(2);
         let m = b.build().unwrap();
         let init = StateSet::from_states(3, [StateId(0)]).unwrap();
-        for (second, action) in [(ActionId(1), ActionId(1)), (ActionId(7), ActionId(7))] {
-            let policy = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(second), None]);
+        for action in [ActionId(1), ActionId(7)] {
+            let policy = DeterministicPolicy::new(vec![Some(ActionId(0)), Some(action), None]);
             let err = MarkovOption::new(&m, init.clone(), policy, vec![0.0, 0.0, 1.0]).unwrap_err();
             assert_eq!(
                 err,
@@ -1087,12 +1098,7 @@ mod tests {
     #[test]
     fn without_rewards_the_iteration_still_runs_until_f_settles() {
         // the corridor's model with every reward 0: only F changes from sweep to sweep
-        let mut b = FiniteMdp::builder(4, 2);
-        for s in 0..3 {
-            b.transition(s, 0, s + 1, 0.8, 0.0).transition(s, 0, s, 0.2, 0.0);
-            b.transition(s, 1, s.saturating_sub(1), 1.0, 0.0);
-        }
-        let mdp = b.terminal(3).build().unwrap();
+        let mdp = corridor_paying(0.0);
         let o = go_right_until(&mdp, 2);
         let it = OptionModel::compute(&mdp, &o, 0.9, ModelMethod::default()).unwrap();
         let de = OptionModel::compute(&mdp, &o, 0.9, ModelMethod::Dense).unwrap();
@@ -1109,13 +1115,8 @@ mod tests {
     fn dense_models_refuse_domains_past_their_limit() {
         // a chain of DENSE_LIMIT + 2 states and an option that runs from 0 to its end
         let n = DENSE_LIMIT + 2;
-        let mut b = FiniteMdp::builder(n, 1);
-        for s in 0..n - 1 {
-            b.transition(s, 0, s + 1, 1.0, -1.0);
-        }
-        let mdp = b.terminal(n - 1).build().unwrap();
+        let (mdp, right) = chain(n, -1.0);
         let init = StateSet::from_states(n, [StateId(0)]).unwrap();
-        let right = DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect());
         let o = MarkovOption::new(&mdp, init, right, vec![0.0; n]).unwrap();
         assert_eq!(o.domain().len(), DENSE_LIMIT + 1);
         assert_eq!(

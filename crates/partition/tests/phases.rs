@@ -16,6 +16,16 @@ fn all(m: &FiniteMdp) -> Vec<usize> {
     (0..m.n_actions()).collect()
 }
 
+/// States `0..n` that each end in the terminal state `n` with one reward, by one action.
+fn ending(rewards: &[f64], gamma: f64) -> Dynamics {
+    let n = rewards.len();
+    let mut b = FiniteMdp::builder(n + 1, 1);
+    for (s, &r) in rewards.iter().enumerate() {
+        b.transition(s, 0, n, 1.0, r);
+    }
+    Dynamics::with_primitives(&b.terminal(n).build().unwrap(), gamma).unwrap()
+}
+
 /// An option's initial blocks tell apart where it can start, where it ends in its
 /// subgoal, and where it can reach the subgoal from.
 #[test]
@@ -55,12 +65,7 @@ fn initial_blocks_separate_the_states_that_reach_the_subgoal() {
 #[test]
 fn rewards_exactly_epsilon_apart_share_a_block() {
     // 0 and 1 end in 2 with rewards 0 and 1/2
-    let mut b = FiniteMdp::builder(3, 1);
-    b.transition(0, 0, 2, 1.0, 0.0)
-        .transition(1, 0, 2, 1.0, 0.5)
-        .terminal(2);
-    let m = b.build().unwrap();
-    let d = Dynamics::with_primitives(&m, 0.9).unwrap();
+    let d = ending(&[0.0, 0.5], 0.9);
     let at = |epsilon: f64| {
         let params = PartitionParams {
             delta: 0.0,
@@ -170,21 +175,12 @@ fn the_checks_report_the_largest_violation() {
     assert_eq!(reward_violation(&d, &[0], &q, 1.0).unwrap(), None);
     assert_eq!(reward_violation(&d, &[0], &q, 0.5).unwrap().unwrap().spread, 1.0);
     // the largest of several violations, the first of equal ones
-    // states 0.. end in the last state with one reward each
-    let ending = |rewards: &[f64]| {
-        let n = rewards.len();
-        let mut b = FiniteMdp::builder(n + 1, 1);
-        for (s, &r) in rewards.iter().enumerate() {
-            b.transition(s, 0, n, 1.0, r);
-        }
-        Dynamics::with_primitives(&b.terminal(n).build().unwrap(), 0.5).unwrap()
-    };
     let pairs = hirl_mdp::Partition::from_labels(&[0, 0, 1, 1, 2]).unwrap();
-    let worst = reward_violation(&ending(&[0.0, 1.0, 0.0, 3.0]), &[0], &pairs, 0.5)
+    let worst = reward_violation(&ending(&[0.0, 1.0, 0.0, 3.0], 0.5), &[0], &pairs, 0.5)
         .unwrap()
         .unwrap();
     assert_eq!((worst.block, worst.spread), (BlockId(1), 3.0));
-    let worst = reward_violation(&ending(&[0.0, 1.0, 0.0, 1.0]), &[0], &pairs, 0.5)
+    let worst = reward_violation(&ending(&[0.0, 1.0, 0.0, 1.0], 0.5), &[0], &pairs, 0.5)
         .unwrap()
         .unwrap();
     assert_eq!((worst.block, worst.spread), (BlockId(0), 1.0));
@@ -200,11 +196,11 @@ fn the_checks_report_the_largest_violation() {
     // the rounding allowance grows with the rewards: 5e-4 apart at 10⁶ is equal, at 1 not
     let pair = hirl_mdp::Partition::from_labels(&[0, 0, 1]).unwrap();
     assert_eq!(
-        reward_violation(&ending(&[1e6, 1e6 + 5e-4]), &[0], &pair, 0.0).unwrap(),
+        reward_violation(&ending(&[1e6, 1e6 + 5e-4], 0.5), &[0], &pair, 0.0).unwrap(),
         None
     );
     assert!(
-        reward_violation(&ending(&[1.0, 1.0 + 5e-4]), &[0], &pair, 0.0)
+        reward_violation(&ending(&[1.0, 1.0 + 5e-4], 0.5), &[0], &pair, 0.0)
             .unwrap()
             .is_some()
     );

@@ -110,8 +110,9 @@ pub(crate) fn reward_threshold(dynamics: &Dynamics, choices: &[usize], epsilon: 
 }
 
 /// The largest violation of ε reward homogeneity (equation 9) of `partition` for the
-/// given choices (of equal spreads, the first by choice and block), or `None` when in every block `|R(s,c) − R(s',c)| ≤ ε` (up to
-/// [`REWARD_TOLERANCE`]) wherever the choice is available.
+/// given choices (of equal spreads, the first by choice and block), or `None` when in
+/// every block `|R(s,c) − R(s',c)| ≤ ε` (up to [`REWARD_TOLERANCE`]) wherever the choice
+/// is available.
 ///
 /// # Errors
 /// Invalid `epsilon`, choice list or partition size.

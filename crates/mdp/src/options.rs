@@ -17,7 +17,7 @@ use crate::error::{MdpError, PROBABILITY_TOLERANCE, Result, check_positive, chec
 use crate::model::Mdp;
 use crate::policy::{AnyPolicy, DeterministicPolicy, Policy};
 use crate::sample::step;
-use crate::solve::DENSE_LIMIT;
+use crate::solve::check_dense;
 use crate::space::StateSet;
 use crate::{ActionId, OptionId, StateId};
 use nalgebra::DMatrix;
@@ -211,7 +211,7 @@ pub enum ModelMethod {
         max_iterations: usize,
     },
     /// Direct LU solution of the linear system on the option's domain: exact up to
-    /// rounding, for domains of at most [`DENSE_LIMIT`] states.
+    /// rounding, for domains of at most [`DENSE_LIMIT`](crate::solve::DENSE_LIMIT) states.
     Dense,
 }
 
@@ -438,13 +438,7 @@ fn dense<M: Mdp + ?Sized>(model: &M, option: &MarkovOption, gamma: f64) -> Resul
     let n = model.n_states();
     let domain: Vec<StateId> = option.domain().iter().collect();
     let d = domain.len();
-    if d > DENSE_LIMIT {
-        return Err(MdpError::TooLarge {
-            what: "dense option model",
-            n: d,
-            limit: DENSE_LIMIT,
-        });
-    }
+    check_dense("dense option model", d)?;
     let mut pos = vec![usize::MAX; n];
     for (i, s) in domain.iter().enumerate() {
         pos[s.index()] = i;
@@ -835,6 +829,7 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::solve::DENSE_LIMIT;
     use crate::{FiniteMdp, ValueIteration, rng_stream};
 
     /// A corridor 0 - 1 - 2 - 3 (terminal) with slip: "right" moves right w.p. 0.8, stays w.p. 0.2.

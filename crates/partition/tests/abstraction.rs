@@ -132,6 +132,13 @@ fn theorem_2_tolerances_follow_the_values_and_the_solution() {
     assert!((loose.loss - 5e-6).abs() < 1e-9 && loose.within_bound, "{loose:?}");
     let tight = theorem2(&d, &smdp, &v, 1e-12).unwrap();
     assert!(!tight.within_bound, "{tight:?}");
+    // a loss of 1.1e-5 is past that slack of 1e-5, though within 1e-6 / γ / (1 − γ) + 1e-6
+    let m = one_step(&[(1.0, 1.0 - 2.2e-5), (1.0 - 2.2e-5, 1.0)]);
+    let d = Dynamics::with_primitives(&m, GAMMA).unwrap();
+    let v = ValueIteration::new(GAMMA).epsilon(1e-12).solve(&m).unwrap().values;
+    let smdp = AbstractSmdp::new(&d, &Partition::from_labels(&[0, 1, 1]).unwrap(), &[0, 1]).unwrap();
+    let past = theorem2(&d, &smdp, &v, 1e-6).unwrap();
+    assert!((past.loss - 1.1e-5).abs() < 1e-9 && !past.within_bound, "{past:?}");
 }
 
 #[test]
@@ -278,4 +285,48 @@ fn theorem_3_ends_paths_where_episodes_end_and_refuses_unavailable_actions() {
         matches!(err, PartitionError::UnavailableChoice { state: StateId(1), .. }),
         "{err:?}"
     );
+}
+
+#[test]
+fn theorem_3_weighs_the_actions_of_a_stochastic_option_policy() {
+    use hirl_mdp::{MarkovOption, OptionId, StateSet, StochasticPolicy};
+    use hirl_partition::theorem3;
+    // from 0, action 0 reaches the goal 1 with probability 1/2 and else stays, action 1
+    // stays; the option takes action 0 with probability 1/4 and never stops before the
+    // goal: v = γ (1/8 + 7/8 v)
+    let mut b = FiniteMdp::builder(2, 2);
+    b.transition(0, 0, 1, 0.5, 0.0).transition(0, 0, 0, 0.5, 0.0);
+    b.transition(0, 1, 0, 1.0, 0.0).terminal(1);
+    let m = b.build().unwrap();
+    let policy = StochasticPolicy::for_model(&m, vec![0.25, 0.75, 0.0, 0.0]).unwrap();
+    let start = StateSet::from_states(2, [StateId(0)]).unwrap();
+    let option = MarkovOption::new(&m, start, policy, vec![0.0, 1.0]).unwrap();
+    let goal = StateSet::from_states(2, [StateId(1)]).unwrap();
+    let g = 0.9;
+    let choices = [vec![Choice::Option(OptionId(0))], vec![]];
+    let t3 = theorem3(&m, &[option], &choices, &goal, g, 0.5).unwrap();
+    let v = 0.125 * g / (1.0 - 0.875 * g);
+    assert!(t3.converged && t3.holds);
+    assert!((t3.min_reach - v).abs() < 1e-10, "{} against {v}", t3.min_reach);
+}
+
+#[test]
+fn theorem_3_reports_reach_probabilities_that_have_not_settled() {
+    use hirl_mdp::StateSet;
+    use hirl_partition::theorem3;
+    // at γ = 1, state 0 enters the goal with probability p per step and stays otherwise:
+    // after k sweeps from zero the reach probability is 1 − (1 − p)^k, and it still moves
+    // by about p e^{−1} per sweep after the 10^6 sweeps allowed
+    let p = 1e-6;
+    let mut b = FiniteMdp::builder(2, 1);
+    b.transition(0, 0, 1, p, 0.0)
+        .transition(0, 0, 0, 1.0 - p, 0.0)
+        .terminal(1);
+    let m = b.build().unwrap();
+    let goal = StateSet::from_states(2, [StateId(1)]).unwrap();
+    let choices = [vec![Choice::Primitive(ActionId(0))], vec![]];
+    let t3 = theorem3(&m, &[], &choices, &goal, 1.0, 0.5).unwrap();
+    let after = 1.0 - (1e6 * (-p).ln_1p()).exp();
+    assert!(!t3.converged && t3.holds, "{t3:?}");
+    assert!((t3.min_reach - after).abs() < 1e-8, "{} against {after}", t3.min_reach);
 }

@@ -4,6 +4,7 @@ mod policy_evaluation;
 mod soft;
 mod value_iteration;
 
+pub(crate) use policy_evaluation::check_dense;
 pub use policy_evaluation::{DENSE_LIMIT, Evaluation, PolicyEvaluation, evaluate_policy_exact};
 pub use soft::{SoftFiniteSolution, SoftSolution, SoftValueIteration, log_sum_exp, soft_value_iteration_finite};
 pub use value_iteration::{ValueIteration, ValueSolution};

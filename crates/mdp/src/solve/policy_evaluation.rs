@@ -10,6 +10,18 @@ use nalgebra::{DMatrix, DVector};
 /// Largest model [`evaluate_policy_exact`] accepts: a dense `S × S` system.
 pub const DENSE_LIMIT: usize = 4_096;
 
+/// Refuses a dense `n × n` system for `what` past [`DENSE_LIMIT`].
+pub(crate) fn check_dense(what: &'static str, n: usize) -> Result<()> {
+    if n > DENSE_LIMIT {
+        return Err(MdpError::TooLarge {
+            what,
+            n,
+            limit: DENSE_LIMIT,
+        });
+    }
+    Ok(())
+}
+
 /// Iterative policy evaluation: `V_{k+1}(s) = Σ_a π(a|s) [R(s,a) + γ Σ P(s'|s,a) V_k(s')]`
 /// until `‖V_{k+1} − V_k‖∞ ≤ epsilon`.
 ///
@@ -126,13 +138,7 @@ pub fn evaluate_policy_exact<M: Mdp + ?Sized, P: Policy>(model: &M, policy: &P, 
     check_range("gamma", gamma, 0.0, 1.0, "must be in [0, 1]")?;
     policy.check(model)?;
     let n = model.n_states();
-    if n > DENSE_LIMIT {
-        return Err(MdpError::TooLarge {
-            what: "exact policy evaluation",
-            n,
-            limit: DENSE_LIMIT,
-        });
-    }
+    check_dense("exact policy evaluation", n)?;
     let mut a = DMatrix::<f64>::identity(n, n);
     let mut b = DVector::<f64>::zeros(n);
     for s in StateId::all(n) {
@@ -157,4 +163,38 @@ pub fn evaluate_policy_exact<M: Mdp + ?Sized, P: Policy>(model: &M, policy: &P, 
         });
     }
     Ok(x.iter().copied().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dense_systems_are_refused_only_past_the_limit() {
+        assert_eq!(check_dense("x", DENSE_LIMIT), Ok(()));
+        assert_eq!(
+            check_dense("x", DENSE_LIMIT + 1),
+            Err(MdpError::TooLarge {
+                what: "x",
+                n: DENSE_LIMIT + 1,
+                limit: DENSE_LIMIT
+            })
+        );
+        // a model one state past the limit is refused before anything is allocated
+        let n = DENSE_LIMIT + 1;
+        let mut b = crate::FiniteMdp::builder(n, 1);
+        for s in 0..n - 1 {
+            b.transition(s, 0, s + 1, 1.0, -1.0);
+        }
+        let m = b.terminal(n - 1).build().unwrap();
+        let policy = crate::StochasticPolicy::uniform(&m);
+        assert_eq!(
+            evaluate_policy_exact(&m, &policy, 0.9),
+            Err(MdpError::TooLarge {
+                what: "exact policy evaluation",
+                n,
+                limit: DENSE_LIMIT
+            })
+        );
+    }
 }

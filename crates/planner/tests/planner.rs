@@ -275,3 +275,224 @@ proptest! {
         }
     }
 }
+
+/// Plans of the preferred demonstrator from a few starts of task 1.
+fn task1_plans(model: &H1Model, starts: &[&str]) -> Vec<Vec<H1State>> {
+    starts.iter().map(|t| preferred_plan(model, s(t), [0, 1, 2])).collect()
+}
+
+#[test]
+fn each_fold_is_the_planner_learned_without_its_demonstration() {
+    let model = H1Model::for_task(Task::TableForOne).unwrap();
+    let demos = task1_plans(&model, &["0,4,0,4,0,2", "3,1,2,2,0,2", "2,2,0,4,1,1"]);
+    let p = PlannerParams::default();
+    let loo = leave_one_out(&model, &demos, &p).unwrap();
+    let mut pooled = [0.0; 3];
+    for (i, f) in loo.folds.iter().enumerate() {
+        let train: Vec<_> = demos
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, d)| d.clone())
+            .collect();
+        let planner = Planner::learn(&model, &train, &p).unwrap();
+        let (states, actions) = macro_actions(&model, &demos[i], i).unwrap();
+        let n = actions.len() as f64;
+        let pairs = || states.iter().zip(&actions);
+        let agreed = pairs().filter(|(x, m)| planner.action(**x) == Some(**m)).count();
+        let nll = -pairs().map(|(x, m)| planner.probability(*x, *m).ln()).sum::<f64>() / n;
+        let counts: Vec<f64> = states[..actions.len()]
+            .iter()
+            .map(|x| model.available(*x).len() as f64)
+            .collect();
+        let run = planner.run(states[0]);
+        assert_eq!(
+            (f.decisions, f.agreed, f.run_length),
+            (actions.len(), agreed, run.actions.len())
+        );
+        assert_eq!(
+            (f.reproduced, f.reaches_goal),
+            (run.states == states, run.outcome == Outcome::Reached)
+        );
+        assert_eq!((f.iterations, f.converged), (planner.iterations, planner.converged));
+        assert!(
+            (f.nll_per_decision - nll).abs() < 1e-12,
+            "fold {i}: {} against {nll}",
+            f.nll_per_decision
+        );
+        let uniform_nll = counts.iter().map(|k| k.ln()).sum::<f64>() / n;
+        let uniform_agreement = counts.iter().map(|k| 1.0 / k).sum::<f64>() / n;
+        assert!((f.uniform_nll_per_decision - uniform_nll).abs() < 1e-12);
+        assert!((f.uniform_agreement - uniform_agreement).abs() < 1e-12);
+        for (acc, x) in pooled.iter_mut().zip([nll, uniform_nll, uniform_agreement]) {
+            *acc += x * n;
+        }
+    }
+    let decisions = loo.folds.iter().map(|f| f.decisions).sum::<usize>() as f64;
+    let got = [
+        loo.nll_per_decision,
+        loo.uniform_nll_per_decision,
+        loo.uniform_agreement,
+    ];
+    for (g, acc) in got.iter().zip(pooled) {
+        assert!((g - acc / decisions).abs() < 1e-12, "{got:?}");
+    }
+    let share = |f: fn(&hirl_planner::Fold) -> bool| loo.folds.iter().filter(|x| f(x)).count() as f64 / 3.0;
+    assert_eq!(
+        (loo.reproduced, loo.reaches_goal),
+        (share(|f| f.reproduced), share(|f| f.reaches_goal))
+    );
+    // the folds' plans have 3, 4 and 2 macro actions: the pooling weighs them
+    assert_eq!(loo.folds.iter().map(|f| f.decisions).collect::<Vec<_>>(), [3, 4, 2]);
+    // two demonstrations are enough
+    assert_eq!(leave_one_out(&model, &demos[..2], &p).unwrap().folds.len(), 2);
+}
+
+#[test]
+fn settings_are_checked_at_their_limits() {
+    let p = PlannerParams::default();
+    let refused = |q: PlannerParams, name: &str| {
+        let e = q.check().unwrap_err();
+        assert!(
+            matches!(e, PlannerError::InvalidParameter { name: n, .. } if n == name),
+            "{e}"
+        );
+    };
+    refused(
+        PlannerParams {
+            horizon: 0,
+            ..p.clone()
+        },
+        "horizon",
+    );
+    refused(
+        PlannerParams {
+            max_iterations: 0,
+            ..p.clone()
+        },
+        "max_iterations",
+    );
+    for v in [-1e-9, f64::INFINITY, f64::NAN] {
+        refused(PlannerParams { l2: v, ..p.clone() }, "l2");
+        refused(
+            PlannerParams {
+                ll_tolerance: v,
+                ..p.clone()
+            },
+            "ll_tolerance",
+        );
+        refused(
+            PlannerParams {
+                gradient_tolerance: v,
+                ..p.clone()
+            },
+            "gradient_tolerance",
+        );
+    }
+    PlannerParams { l2: 0.0, ..p.clone() }.check().unwrap();
+    if usize::BITS > 32 {
+        let top = u32::MAX as usize;
+        PlannerParams {
+            horizon: top,
+            ..p.clone()
+        }
+        .check()
+        .unwrap();
+        refused(
+            PlannerParams {
+                horizon: top + 1,
+                ..p.clone()
+            },
+            "horizon",
+        );
+    }
+}
+
+#[test]
+fn the_horizon_may_equal_a_plan_and_the_update_limit_is_kept() {
+    let model = H1Model::for_task(Task::TableForOne).unwrap();
+    let demos = task1_plans(&model, &["0,4,0,4,0,2", "2,2,0,4,1,1"]);
+    assert_eq!(demos[0].len() - 1, 3);
+    let p = PlannerParams {
+        horizon: 3,
+        ..PlannerParams::default()
+    };
+    let planner = Planner::learn(&model, &demos, &p).unwrap();
+    assert!(planner.converged && planner.iterations > 1, "{:?}", planner.fit());
+    let once = PlannerParams { max_iterations: 1, ..p };
+    let planner = Planner::learn(&model, &demos, &once).unwrap();
+    assert_eq!((planner.iterations, planner.converged), (1, false));
+}
+
+#[test]
+fn the_fit_is_scored_per_decision_under_the_policy_of_each_steps_to_go() {
+    use hirl_maxent::{MaxEntParams, SoftPolicy};
+    // on deterministic moves the log-likelihood of a plan is Σ_t log π_{T−t}(a_t|s_t),
+    // with T the horizon and π_k the soft policy with k steps to go: the plan ends in a
+    // goal state, which absorbs the rest of the horizon
+    let model = H1Model::for_task(Task::TableForOne).unwrap();
+    let demos = task1_plans(&model, &["0,4,0,4,0,2", "3,1,2,2,0,2", "2,2,0,4,1,1"]);
+    let p = PlannerParams::default();
+    let planner = Planner::learn(&model, &demos, &p).unwrap();
+    let mp = MaxEntParams::new(p.horizon).l2(p.l2);
+    let soft = SoftPolicy::new(model.mdp(), model.features(), planner.weights(), &mp, None).unwrap();
+    let (mut ll, mut decisions) = (0.0, 0);
+    for (i, d) in demos.iter().enumerate() {
+        let (states, actions) = macro_actions(&model, d, i).unwrap();
+        let h = actions.len();
+        for (t, (x, m)) in states.iter().zip(&actions).enumerate() {
+            ll += soft.steps_to_go(p.horizon - t).prob(x.to_id(), m.action_id()).ln();
+        }
+        decisions += h;
+    }
+    let per = ll / decisions as f64;
+    assert!(
+        (planner.log_likelihood_per_decision - per).abs() < 1e-9,
+        "{} against {per}",
+        planner.log_likelihood_per_decision
+    );
+    assert_eq!(
+        planner.fit().log_likelihood_per_decision,
+        planner.log_likelihood_per_decision
+    );
+}
+
+#[test]
+fn rewards_are_the_weights_of_each_states_features() {
+    let goal = [H1State::TASK1_GOAL];
+    let demos = task1_plans(&H1Model::new(&goal).unwrap(), &["0,4,0,4,0,2", "3,1,2,2,0,2"]);
+    for kind in [H1Features::StepAndStates, H1Features::States] {
+        let model = H1Model::with_features(&goal, kind).unwrap();
+        assert_eq!(model.feature_kind(), kind);
+        let planner = Planner::learn(&model, &demos, &PlannerParams::default()).unwrap();
+        let w = planner.weights();
+        let step = usize::from(kind == H1Features::StepAndStates);
+        assert_eq!(w.len(), step + 74);
+        assert!(w.iter().any(|x| *x != 0.0));
+        for (j, x) in model.feature_states().into_iter().enumerate() {
+            // the step feature is −1 in every non-goal state
+            let expected = w[step + j] - if step == 1 { w[0] } else { 0.0 };
+            assert!((planner.reward(x) - expected).abs() < 1e-12, "{kind:?} {x}");
+        }
+        assert_eq!(planner.reward(H1State::TASK1_GOAL), 0.0);
+    }
+}
+
+#[test]
+fn equal_probabilities_go_to_the_first_macro_action_in_table_order() {
+    // every macro action from the empty table ends in a goal state, so the soft policy
+    // gives them the same probability there
+    let empty = s("0,4,0,4,0,2");
+    let next: Vec<H1State> = MacroAction::ALL.iter().filter_map(|m| empty.apply(*m)).collect();
+    assert_eq!(next.len(), 3);
+    let model = H1Model::new(&next).unwrap();
+    let planner = Planner::learn(&model, &[vec![empty, next[2]]], &PlannerParams::default()).unwrap();
+    let moves = model.available(empty);
+    let probs: Vec<f64> = moves.iter().map(|m| planner.probability(empty, *m)).collect();
+    assert!(probs.iter().all(|q| *q == probs[0]), "{probs:?}");
+    assert_eq!(planner.action(empty), Some(moves[0]));
+    assert_eq!(
+        moves[0],
+        *MacroAction::ALL.iter().find(|m| empty.apply(**m).is_some()).unwrap()
+    );
+}

@@ -20,7 +20,8 @@ pub(crate) fn epsilon_greedy(row: &[f64], epsilon: f64, rng: &mut impl Rng) -> O
 
 /// ε-greedy over `row` whose exploratory choice is drawn among the available slots below
 /// `explorable` only (when there is none, the choice is greedy); ties of the greedy choice
-/// broken at random. `None` when no slot is available.
+/// broken at random. `None` when no slot is available. With `epsilon` 0 and a single
+/// maximum nothing is drawn from `rng`.
 pub(crate) fn epsilon_greedy_among(row: &[f64], explorable: usize, epsilon: f64, rng: &mut impl Rng) -> Option<usize> {
     if row.iter().all(|q| *q == f64::NEG_INFINITY) {
         return None;
@@ -146,4 +147,84 @@ pub(crate) fn check_value_range<M: Mdp + ?Sized>(model: &M, gamma: f64, largest_
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{FiniteMdp, rng_stream};
+
+    const NO: f64 = f64::NEG_INFINITY;
+
+    /// The choice and whether it drew anything from the random stream.
+    fn choose(row: &[f64], explorable: usize, epsilon: f64, seed: u64) -> (Option<usize>, bool) {
+        let mut rng = rng_stream(seed, 0);
+        let mut untouched = rng.clone();
+        let c = epsilon_greedy_among(row, explorable, epsilon, &mut rng);
+        (c, rng.random::<u64>() != untouched.random::<u64>())
+    }
+
+    #[test]
+    fn a_greedy_choice_of_one_maximum_draws_nothing() {
+        assert_eq!(choose(&[1.0, 3.0, 2.0], 3, 0.0, 7), (Some(1), false));
+        assert_eq!(choose(&[NO, NO], 2, 0.5, 7), (None, false));
+        // exploring draws
+        assert!(choose(&[1.0, 3.0, 2.0], 3, 0.5, 7).1);
+    }
+
+    #[test]
+    fn ties_are_broken_at_random_and_exploration_stays_below_explorable() {
+        let mut seen = [0usize; 4];
+        for seed in 0..400 {
+            let (c, drew) = choose(&[2.0, NO, 2.0, 1.0], 4, 0.0, seed);
+            assert!(drew);
+            seen[c.unwrap()] += 1;
+        }
+        assert_eq!(seen[1] + seen[3], 0);
+        assert!(seen[0] > 150 && seen[2] > 150, "{seen:?}");
+        // ε = 1: uniform among the live slots below `explorable`
+        let mut seen = [0usize; 4];
+        for seed in 0..400 {
+            seen[choose(&[0.0, NO, 0.0, 5.0], 3, 1.0, seed).0.unwrap()] += 1;
+        }
+        assert_eq!(seen[1] + seen[3], 0);
+        assert!(seen[0] > 150 && seen[2] > 150, "{seen:?}");
+        // no live slot to explore: the greedy choice
+        for seed in 0..20 {
+            assert_eq!(choose(&[NO, 1.0], 1, 1.0, seed).0, Some(1));
+            assert_eq!(choose(&[4.0, 1.0], 0, 1.0, seed).0, Some(0));
+        }
+    }
+
+    #[test]
+    fn visits_count_each_state_and_choice_apart() {
+        let mut v = Visits::new(3, 3);
+        assert_eq!((v.bump(StateId(2), 1), v.bump(StateId(2), 1)), (1, 2));
+        assert_eq!((v.bump(StateId(0), 1), v.bump(StateId(1), 0)), (1, 1));
+        assert_eq!(v.bump(StateId(2), 1), 3);
+    }
+
+    #[test]
+    fn values_and_rewards_are_checked_up_to_their_limits() {
+        // without discounting only the update count bounds the values
+        assert_eq!(reward_limit(1.0, VALUE_LIMIT / 2.0), VALUE_LIMIT / 2.0 / MAX_UPDATES);
+        assert_eq!(reward_limit(0.5, 0.0), VALUE_LIMIT / 2.0);
+        let model = |reward: f64| {
+            let mut b = FiniteMdp::builder(2, 1);
+            b.transition(0, 0, 1, 1.0, reward).terminal(1);
+            b.build().unwrap()
+        };
+        let limit = VALUE_LIMIT / 2.0;
+        let above = f64::from_bits(limit.to_bits() + 1);
+        check_value_range(&model(limit), 0.5, 1.0).unwrap();
+        check_value_range(&model(-limit), 0.5, 1.0).unwrap();
+        let e = check_value_range(&model(-above), 0.5, 1.0).unwrap_err();
+        assert!(
+            matches!(e, MdpError::RewardTooLarge { reward, .. } if reward == -above),
+            "{e}"
+        );
+        check_value_range(&model(1.0), 0.5, VALUE_LIMIT).unwrap();
+        let e = check_value_range(&model(1.0), 0.5, f64::from_bits(VALUE_LIMIT.to_bits() + 1)).unwrap_err();
+        assert!(matches!(e, MdpError::InvalidParameter { name: "initial_q", .. }), "{e}");
+    }
 }

@@ -276,4 +276,58 @@ mod tests {
             "x: the value of state 1 is NaN after sweep 4: the rewards are too large for the values to stay finite"
         );
     }
+
+    /// A model whose states move a few places along a line: rewards at a few states only,
+    /// so that values spread from them a little each sweep and most states stay settled.
+    fn line(seed: u64) -> crate::FiniteMdp {
+        use rand::RngExt;
+        let mut rng = crate::rng_stream(seed, 0);
+        let n = rng.random_range(8..120usize);
+        let mut b = crate::FiniteMdp::builder(n, 2);
+        for s in 0..n {
+            let reward = if rng.random::<f64>() < 0.05 {
+                rng.random_range(-5.0..5.0)
+            } else {
+                0.0
+            };
+            for a in 0..2 {
+                let to = |step: usize| (s + n + step - 2) % n;
+                let (x, y) = (to(rng.random_range(0..5)), to(rng.random_range(0..5)));
+                if x == y {
+                    b.transition(s, a, x, 1.0, reward);
+                } else {
+                    let p = rng.random_range(0.1..0.9);
+                    b.transition(s, a, x, p, reward).transition(s, a, y, 1.0 - p, reward);
+                }
+            }
+        }
+        b.build().unwrap()
+    }
+
+    #[test]
+    fn skipping_settled_states_changes_nothing_but_the_work() {
+        let mut sparse_sweeps = 0;
+        for seed in 0..64 {
+            let m = line(seed);
+            let n = m.n_states();
+            let (mut tracking, mut plain) = (Sweeper::tracking(), Sweeper::dense());
+            let (mut v, mut next) = (vec![0.0; n], vec![0.0; n]);
+            let (mut w, mut w_next) = (vec![0.0; n], vec![0.0; n]);
+            for sweep in 0..400 {
+                sparse_sweeps += usize::from(tracking.sparse);
+                let r = tracking.sweep(&m, &v, &mut next, |s, old| bellman_max(&m, s, 0.95, old));
+                let q = plain.sweep(&m, &w, &mut w_next, |s, old| bellman_max(&m, s, 0.95, old));
+                std::mem::swap(&mut v, &mut next);
+                std::mem::swap(&mut w, &mut w_next);
+                let bits = |x: &[f64]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+                assert_eq!(r.to_bits(), q.to_bits(), "seed {seed}, sweep {sweep}");
+                assert_eq!(bits(&v), bits(&w), "seed {seed}, sweep {sweep}");
+                if q == 0.0 {
+                    break;
+                }
+            }
+        }
+        // the comparison covers the sparse sweeps
+        assert!(sparse_sweeps > 1000, "{sparse_sweeps} sparse sweeps");
+    }
 }

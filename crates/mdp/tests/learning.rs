@@ -218,6 +218,7 @@ fn choices_and_states_the_smdp_does_not_have_are_refused_not_aliased() {
     assert_eq!(agent.get(s0, Choice::Option(OptionId(1))), None);
     assert_eq!(agent.get(s0, Choice::Primitive(ActionId(2))), None);
     assert_eq!(agent.get(StateId(99), Choice::Primitive(ActionId(0))), None);
+    assert_eq!(agent.get(StateId(4), Choice::Primitive(ActionId(0))), None);
     agent.set(s0, Choice::Option(OptionId(1)), 99.0);
     agent.set(StateId(99), Choice::Primitive(ActionId(0)), 99.0);
     assert_eq!(agent.row(s1), &[10.0, 11.0, 12.0]);
@@ -259,4 +260,82 @@ fn choices_and_states_the_smdp_does_not_have_are_refused_not_aliased() {
     );
     // one step at most: the option stops after it whether or not it reached its goal
     assert_eq!(run(StateId(2), Choice::Option(OptionId(0)), 1).unwrap(), 1);
+}
+
+#[test]
+fn q_learning_episodes_add_their_rewards_update_by_alpha_and_stop_at_the_cap() {
+    // 0 → 1 → 2 (terminal) with rewards 1 and 2; one action, so no choice is random
+    let mut b = FiniteMdp::builder(3, 1);
+    b.transition(0, 0, 1, 1.0, 1.0)
+        .transition(1, 0, 2, 1.0, 2.0)
+        .terminal(2);
+    let mdp = b.build().unwrap();
+    let p = QLearning {
+        gamma: 0.9,
+        learning_rate: LearningRate::Constant(0.5),
+        exploration: 0.0,
+        max_steps: 10,
+        initial_q: 0.0,
+    };
+    let mut agent = QLearner::new(&mdp, p.clone()).unwrap();
+    let mut rng = rng_stream(3, 0);
+    let e = agent.episode_from(StateId(0), &mut rng);
+    assert_eq!((e.steps, e.termination), (2, Termination::Terminated));
+    assert_eq!((e.total_reward, e.discounted_return), (3.0, 1.0 + 0.9 * 2.0));
+    // Q(0) moved halfway to 1 + γ Q(1) with Q(1) still 0; Q(1) halfway to 2 (the episode ends)
+    assert_eq!(agent.q().row(StateId(0)), &[0.5]);
+    assert_eq!(agent.q().row(StateId(1)), &[1.0]);
+    agent.episode_from(StateId(0), &mut rng);
+    assert_eq!(agent.q().row(StateId(0)), &[0.5 + 0.5 * (1.0 + 0.9 * 1.0 - 0.5)]);
+    assert_eq!(agent.total_steps(), 4);
+    // a state that never ends is cut off after max_steps
+    let mut b = FiniteMdp::builder(1, 1);
+    b.transition(0, 0, 0, 1.0, -1.0);
+    let mdp = b.build().unwrap();
+    let mut agent = QLearner::new(&mdp, QLearning { max_steps: 5, ..p }).unwrap();
+    let e = agent.episode_from(StateId(0), &mut rng);
+    assert_eq!(
+        (e.steps, e.termination, e.total_reward),
+        (5, Termination::Truncated, -5.0)
+    );
+    let expected = -(1.0 - 0.9f64.powi(5)) / (1.0 - 0.9);
+    assert!((e.discounted_return - expected).abs() < 1e-12, "{e:?}");
+}
+
+#[test]
+fn step_sizes_decay_with_visits_and_are_checked() {
+    let rate = LearningRate::Visits { exponent: 1.0 };
+    assert_eq!((rate.alpha(0), rate.alpha(1), rate.alpha(4)), (1.0, 1.0, 0.25));
+    let slow = LearningRate::Visits { exponent: 0.75 };
+    assert_eq!(slow.alpha(16), 0.125);
+    assert_eq!(LearningRate::Constant(0.3).alpha(7), 0.3);
+    LearningRate::Constant(1.0).check().unwrap();
+    rate.check().unwrap();
+    for bad in [0.5, 1.0 + 1e-12] {
+        assert!(LearningRate::Visits { exponent: bad }.check().is_err(), "{bad}");
+    }
+    // with α = 1/n the value of a one-step bandit is the mean of the rewards seen
+    let mut b = FiniteMdp::builder(3, 1);
+    b.transition(0, 0, 1, 0.5, 0.0)
+        .transition(0, 0, 2, 0.5, 1.0)
+        .terminal(1)
+        .terminal(2);
+    let mdp = b.build().unwrap();
+    let p = QLearning {
+        learning_rate: rate,
+        exploration: 0.0,
+        ..params()
+    };
+    let mut agent = QLearner::new(&mdp, p).unwrap();
+    let mut rng = rng_stream(5, 0);
+    let rewards: Vec<f64> = (0..200)
+        .map(|_| agent.episode_from(StateId(0), &mut rng).total_reward)
+        .collect();
+    let mean = rewards.iter().sum::<f64>() / 200.0;
+    assert!(rewards.contains(&0.0) && rewards.contains(&1.0));
+    assert!(
+        (agent.q().row(StateId(0))[0] - mean).abs() < 1e-12,
+        "{:?} against {mean}",
+        agent.q().row(StateId(0))
+    );
 }

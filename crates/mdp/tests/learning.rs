@@ -339,3 +339,51 @@ fn step_sizes_decay_with_visits_and_are_checked() {
         agent.q().row(StateId(0))
     );
 }
+
+#[test]
+fn without_primitives_to_explore_every_decision_is_greedy() {
+    let n = 5;
+    let mdp = corridor(n);
+    let smdp = Smdp::new(&mdp, vec![run_right(&mdp, n), run_right(&mdp, n)], false).unwrap();
+    let always = QLearning {
+        exploration: 1.0,
+        ..params()
+    };
+    let (first, second) = (Choice::Option(OptionId(0)), Choice::Option(OptionId(1)));
+    for seed in 0..20 {
+        // option 0 starts above option 1, and every run ends the episode
+        let mut agent =
+            SmdpQLearner::with_initial_values(&smdp, always.clone(), |_, c| if c == first { 5.0 } else { 0.0 })
+                .unwrap()
+                .exploring(SmdpExploration::Primitives);
+        agent.episode_from(StateId(0), &mut rng_stream(seed, 0)).unwrap();
+        assert_eq!(agent.get(StateId(0), second), Some(0.0), "seed {seed}");
+        assert_ne!(agent.get(StateId(0), first), Some(5.0), "seed {seed}");
+    }
+}
+
+#[test]
+fn values_are_set_only_where_a_choice_can_start_and_only_to_finite_numbers() {
+    let n = 4;
+    let mdp = corridor(n);
+    let from_two = MarkovOption::new(
+        &mdp,
+        StateSet::from_states(n, [StateId(2)]).unwrap(),
+        DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect()),
+        (0..n).map(|s| if s + 1 == n { 1.0 } else { 0.0 }).collect(),
+    )
+    .unwrap();
+    let smdp = Smdp::new(&mdp, vec![from_two], true).unwrap();
+    let mut agent = SmdpQLearner::new(&smdp, params()).unwrap();
+    let (go, option) = (Choice::Primitive(ActionId(0)), Choice::Option(OptionId(0)));
+    agent.set(StateId(0), option, 3.0);
+    assert_eq!(agent.get(StateId(0), option), None);
+    agent.set(StateId(2), option, 3.0);
+    agent.set(StateId(0), go, 4.0);
+    agent.set(StateId(0), go, f64::NAN);
+    agent.set(StateId(0), go, f64::INFINITY);
+    assert_eq!(
+        (agent.get(StateId(2), option), agent.get(StateId(0), go)),
+        (Some(3.0), Some(4.0))
+    );
+}

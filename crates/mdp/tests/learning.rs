@@ -387,3 +387,28 @@ fn values_are_set_only_where_a_choice_can_start_and_only_to_finite_numbers() {
         (Some(3.0), Some(4.0))
     );
 }
+
+#[test]
+fn an_option_runs_only_for_the_steps_left_in_the_episode() {
+    let n = 20;
+    let mdp = corridor(n);
+    let smdp = Smdp::new(&mdp, vec![run_right(&mdp, n)], true).unwrap();
+    let greedy = QLearning {
+        exploration: 0.0,
+        max_steps: 5,
+        ..params()
+    };
+    let (go, option) = (Choice::Primitive(ActionId(0)), Choice::Option(OptionId(0)));
+    for seed in 0..10 {
+        // a step right from 0 first, then the option, which needs at least 18 more steps
+        let mut agent = SmdpQLearner::with_initial_values(&smdp, greedy.clone(), |s, c| match c {
+            _ if c == go && s == StateId(0) => 10.0,
+            _ if c == option => 5.0,
+            _ => 0.0,
+        })
+        .unwrap();
+        let e = agent.episode_from(StateId(0), &mut rng_stream(seed, 0)).unwrap();
+        assert_eq!((e.steps, e.termination), (5, Termination::Truncated), "seed {seed}");
+        assert_eq!(agent.total_steps(), 5);
+    }
+}

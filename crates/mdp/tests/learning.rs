@@ -412,3 +412,30 @@ fn an_option_runs_only_for_the_steps_left_in_the_episode() {
         assert_eq!(agent.total_steps(), 5);
     }
 }
+
+#[test]
+fn smdp_episodes_add_the_rewards_of_their_options_step_by_step() {
+    // every primitive step of the corridor costs 1, inside an option or not: an episode of
+    // T steps has total reward −T and discounted return −(1 − γ^T)/(1 − γ)
+    let n = 6;
+    let mdp = corridor(n);
+    let smdp = Smdp::new(&mdp, vec![run_right(&mdp, n)], true).unwrap();
+    let p = params();
+    let mut agent = SmdpQLearner::new(&smdp, p.clone()).unwrap();
+    let mut rng = rng_stream(4, 0);
+    let mut steps = 0;
+    for _ in 0..30 {
+        let e = agent.episode(&mut rng).unwrap();
+        let t = e.steps as i32;
+        assert_eq!(e.total_reward, -f64::from(t));
+        let expected = -(1.0 - p.gamma.powi(t)) / (1.0 - p.gamma);
+        assert!(
+            (e.discounted_return - expected).abs() < 1e-9,
+            "{e:?} against {expected}"
+        );
+        steps += e.steps;
+    }
+    assert_eq!(agent.total_steps(), steps as u64);
+    // the option was run: its entry moved from 0
+    assert!((0..n - 1).any(|s| agent.get(StateId::new(s), Choice::Option(OptionId(0))) != Some(0.0)));
+}

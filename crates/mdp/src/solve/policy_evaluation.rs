@@ -197,4 +197,29 @@ mod tests {
             })
         );
     }
+
+    #[test]
+    fn iterative_evaluation_counts_its_sweeps_and_stops_at_the_tolerance_or_the_limit() {
+        // one state that pays 1 and stays: v_k = 2 (1 − 2^−k), a residual of 2^{1−k} after sweep k
+        let mut b = crate::FiniteMdp::builder(1, 1);
+        b.transition(0, 0, 0, 1.0, 1.0);
+        let m = b.build().unwrap();
+        let policy = crate::StochasticPolicy::uniform(&m);
+        let e = PolicyEvaluation::new(0.5).epsilon(1e-3).evaluate(&m, &policy).unwrap();
+        assert_eq!((e.iterations, e.converged, e.residual), (11, true, 2f64.powi(-10)));
+        assert_eq!(e.values, [2.0 * (1.0 - 2f64.powi(-11))]);
+        let e = PolicyEvaluation::new(0.5)
+            .max_iterations(5)
+            .evaluate(&m, &policy)
+            .unwrap();
+        assert_eq!((e.iterations, e.converged, e.residual), (5, false, 2f64.powi(-4)));
+        assert_eq!(e.values, [1.9375]);
+        // values that leave the range of f64 are an error naming the sweep
+        let mut b = crate::FiniteMdp::builder(1, 1);
+        b.transition(0, 0, 0, 1.0, 1e308);
+        let m = b.build().unwrap();
+        let policy = crate::StochasticPolicy::uniform(&m);
+        let e = PolicyEvaluation::new(1.0).evaluate(&m, &policy).unwrap_err();
+        assert!(matches!(e, MdpError::NonFiniteIterate { sweep: 2, .. }), "{e}");
+    }
 }

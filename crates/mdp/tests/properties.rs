@@ -3,7 +3,7 @@
 use hirl_mdp::random::strategies::{arb_ergodic_mdp, arb_mdp};
 use hirl_mdp::{
     ActionId, DeterministicPolicy, MarkovOption, Mdp, ModelMethod, OptionModel, PolicyEvaluation, SoftValueIteration,
-    StateId, ValueIteration, check_model, evaluate_policy_exact, q_values,
+    StateId, StochasticPolicy, ValueIteration, check_model, evaluate_policy_exact, q_values,
 };
 use proptest::prelude::*;
 
@@ -49,6 +49,17 @@ proptest! {
         let iterative = PolicyEvaluation::new(gamma).epsilon(1e-12).evaluate(&mdp, &sol.policy).unwrap();
         for (a, b) in exact.iter().zip(&iterative.values) {
             prop_assert!((a - b).abs() <= 1e-9);
+        }
+    }
+
+    #[test]
+    fn exact_and_iterative_evaluation_agree_on_stochastic_policies(mdp in arb_mdp(20, 4), gamma in 0.0f64..0.95) {
+        let policy = StochasticPolicy::uniform(&mdp);
+        let exact = evaluate_policy_exact(&mdp, &policy, gamma).unwrap();
+        let iterative = PolicyEvaluation::new(gamma).epsilon(1e-12).evaluate(&mdp, &policy).unwrap();
+        prop_assert!(iterative.converged);
+        for (a, b) in exact.iter().zip(&iterative.values) {
+            prop_assert!((a - b).abs() <= 1e-9, "exact {} against iterative {}", a, b);
         }
     }
 

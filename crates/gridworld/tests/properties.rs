@@ -16,7 +16,8 @@ fn arb_spec() -> impl Strategy<Value = GridSpec> {
         proptest::collection::vec(any::<bool>(), 72),
         any::<bool>(),
         0usize..3,
-        0.0f64..=1.0,
+        // a slip's success, its ends included: at 0 no move or stair step goes as aimed
+        prop_oneof![1 => Just(0.0), 1 => Just(1.0), 4 => 0.0f64..=1.0],
         any::<bool>(),
         1u16..=3,
         any::<u64>(),
@@ -146,8 +147,11 @@ proptest! {
             prop_assert_eq!(world.state_id(state), Some(s));
             if let GridState::At { place, .. } = state {
                 prop_assert_eq!(world.place_of(s), Some(place));
+                prop_assert_eq!(world.cell_of(s), place.cell());
             }
         }
+        // the start is the task's start cell with the empty closed hand
+        prop_assert_eq!(world.start_state(), world.state_of_cell(world.task().start()).unwrap());
         let stored = FiniteMdp::from_model(&world).unwrap();
         for s in StateId::all(world.n_states()) {
             for a in ActionId::all(world.n_actions()) {
@@ -163,6 +167,19 @@ proptest! {
                 world.transitions(s, a).any(|t| t.next.index() / world.layers() == q)
             });
             prop_assert!(reachable || world.is_terminal(s), "edge {} -> {}", p, q);
+        }
+        // and every move between two places is an edge
+        let edges = world.place_edges();
+        for s in StateId::all(world.n_states()) {
+            for a in world.actions(s) {
+                for t in world.transitions(s, a) {
+                    let (p, q) = (world.place_of(s), world.place_of(t.next));
+                    if let (Some(p), Some(q)) = (p, q) && p != q {
+                        let (i, j) = (world.layout().place_index(p).unwrap(), world.layout().place_index(q).unwrap());
+                        prop_assert!(edges.binary_search(&(i, j)).is_ok(), "{} -> {} missing", p, q);
+                    }
+                }
+            }
         }
     }
 }

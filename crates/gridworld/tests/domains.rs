@@ -266,6 +266,10 @@ fn three_rooms_encodes_place_and_hand_and_keeps_the_state_space_across_tasks() {
     // a loose load is not carried
     assert_eq!(row_of(&world, layer(obj, loose), GridAction::Move(Dir::E)).len(), 1);
     assert_eq!(go(layer(obj, loose), GridAction::Move(Dir::E)), layer(obj, loose));
+    // nor up a stairway, which a held load is
+    let foot = Cell::new(0, 1, 8);
+    assert_eq!(go(layer(foot, loose), GridAction::Up), layer(foot, loose));
+    assert_eq!(row_of(&world, layer(foot, held), GridAction::Up).len(), 2);
     assert_eq!(go(layer(obj, loose), GridAction::CloseArm), layer(obj, held));
     assert_eq!(go(layer(obj, held), GridAction::OpenArm), layer(obj, loose));
     let drop = Cell::new(2, 1, 1);

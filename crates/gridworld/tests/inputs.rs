@@ -2,7 +2,7 @@
 //! limits of the map sizes too; and what a world says of itself.
 
 use hirl_gridworld::{Cell, Dir, GridAction, GridError, GridState, Moves, Place, Slip, parse_domain};
-use hirl_mdp::Mdp;
+use hirl_mdp::{ActionId, Mdp, StateId};
 
 /// A navigation document with `floors` (each a list of rows) and the rest as given.
 fn doc(rewards: &str, floors: &[Vec<String>], stairways: &str) -> String {
@@ -125,6 +125,11 @@ fn a_world_says_what_it_was_built_from() {
     assert!(layout.is_free(Cell::new(0, 0, 1)) && layout.is_free(Cell::new(0, 1, 2)));
     assert!(!layout.is_free(Cell::new(0, 0, 2)));
     assert!(!layout.is_free(Cell::new(0, 2, 0)) && !layout.is_free(Cell::new(1, 0, 0)));
+    // states and actions past the last are not available
+    let (n, k) = (world.n_states(), world.n_actions());
+    assert!(world.is_available(StateId::new(n - 2), ActionId::new(k - 1)));
+    assert!(!world.is_available(StateId::new(n), ActionId(0)));
+    assert!(!world.is_available(StateId(0), ActionId::new(k)));
     let cell = Cell::new(0, 1, 2);
     assert_eq!(cell.row_col(), [1, 2]);
     assert_eq!(format!("{cell}"), "floor 0 row 1 col 2");

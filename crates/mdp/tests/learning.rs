@@ -102,8 +102,13 @@ fn q_learning_rejects_bad_parameters() {
 
 /// The option "move right until the goal": from any cell it reaches the goal.
 fn run_right(mdp: &FiniteMdp, n: usize) -> MarkovOption {
+    run_right_from(mdp, n, 0..n - 1)
+}
+
+/// "Move right until the goal", started only in `starts`.
+fn run_right_from(mdp: &FiniteMdp, n: usize, starts: impl IntoIterator<Item = usize>) -> MarkovOption {
     let actions = (0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect();
-    let init = StateSet::from_states(n, (0..n - 1).map(StateId::new)).unwrap();
+    let init = StateSet::from_states(n, starts.into_iter().map(StateId::new)).unwrap();
     let beta = (0..n).map(|s| if s + 1 == n { 1.0 } else { 0.0 }).collect();
     MarkovOption::new(mdp, init, DeterministicPolicy::new(actions), beta).unwrap()
 }
@@ -193,13 +198,7 @@ fn smdp_q_learning_can_explore_with_primitives_only() {
 fn smdp_without_primitives_needs_a_choice_everywhere() {
     let n = 5;
     let mdp = corridor(n);
-    let only_from_zero = MarkovOption::new(
-        &mdp,
-        StateSet::from_states(n, [StateId(0)]).unwrap(),
-        DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect()),
-        (0..n).map(|s| if s + 1 == n { 1.0 } else { 0.0 }).collect(),
-    )
-    .unwrap();
+    let only_from_zero = run_right_from(&mdp, n, [0]);
     let err = Smdp::new(&mdp, vec![only_from_zero], false).unwrap_err();
     assert_eq!(err, hirl_mdp::MdpError::StateWithoutAction { state: StateId(1) });
 }
@@ -231,13 +230,7 @@ fn choices_and_states_the_smdp_does_not_have_are_refused_not_aliased() {
         "state 99 is out of range: the MDP has 4 states"
     );
     // an option that cannot start names the option, not an action
-    let from_two = MarkovOption::new(
-        &mdp,
-        StateSet::from_states(n, [StateId(2)]).unwrap(),
-        DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect()),
-        (0..n).map(|s| if s + 1 == n { 1.0 } else { 0.0 }).collect(),
-    )
-    .unwrap();
+    let from_two = run_right_from(&mdp, n, [2]);
     let smdp = Smdp::new(&mdp, vec![from_two], true).unwrap();
     let run = |s, c, max| smdp.execute(s, c, 0.9, max, &mut rng_stream(2, 0)).map(|o| o.steps);
     assert_eq!(
@@ -366,13 +359,7 @@ fn without_primitives_to_explore_every_decision_is_greedy() {
 fn values_are_set_only_where_a_choice_can_start_and_only_to_finite_numbers() {
     let n = 4;
     let mdp = corridor(n);
-    let from_two = MarkovOption::new(
-        &mdp,
-        StateSet::from_states(n, [StateId(2)]).unwrap(),
-        DeterministicPolicy::new((0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect()),
-        (0..n).map(|s| if s + 1 == n { 1.0 } else { 0.0 }).collect(),
-    )
-    .unwrap();
+    let from_two = run_right_from(&mdp, n, [2]);
     let smdp = Smdp::new(&mdp, vec![from_two], true).unwrap();
     let mut agent = SmdpQLearner::new(&smdp, params()).unwrap();
     let (go, option) = (Choice::Primitive(ActionId(0)), Choice::Option(OptionId(0)));

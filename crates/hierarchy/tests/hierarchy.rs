@@ -75,6 +75,9 @@ fn every_run_hands_control_down_and_up_consistently() {
         }
         assert_eq!(world, e.final_state);
         assert!((walked - e.walked_m).abs() < 1e-9);
+        let taken: Vec<MacroAction> = e.macros.iter().map(|m| m.macro_action).collect();
+        assert_eq!(e.macro_actions(), taken);
+        assert_eq!(e.reached_goal(), goal.is_satisfied(&e.final_state));
         match e.end {
             EpisodeEnd::GoalReached => {
                 assert!(goal.is_satisfied(&e.final_state));
@@ -110,14 +113,47 @@ fn comparisons_and_leave_one_out_count_what_they_say() {
         assert_eq!(f.demonstrated_walk_m, walked);
         assert_eq!(f.reached_goal, f.end == EpisodeEnd::GoalReached);
     }
-    let share = loo.folds.iter().filter(|f| f.reached_goal).count() as f64 / 5.0;
-    assert_eq!(loo.reached_goal, share);
-    assert!(loo.reached_goal >= 0.6, "{loo:?}");
-    // the same input, the same numbers
-    assert_eq!(
-        leave_one_out(Task::TableForOne, &recs, &others, &nav(), &params).unwrap(),
-        loo
-    );
+    let share = |f: fn(&hirl_hierarchy::Comparison) -> bool| loo.folds.iter().filter(|x| f(x)).count() as f64 / 5.0;
+    assert_eq!(loo.reached_goal, share(|f| f.reached_goal));
+    assert_eq!(loo.same_macro_sequence, share(|f| f.same_macro_sequence));
+    let similarity = loo.folds.iter().map(|f| f.macro_similarity).sum::<f64>() / 5.0;
+    assert!((loo.macro_similarity - similarity).abs() < 1e-12);
+    let (sim, demo) = loo.folds.iter().fold((0.0, 0.0), |(a, b), f| {
+        (a + f.simulated_walk_m, b + f.demonstrated_walk_m)
+    });
+    assert!((loo.walk_ratio - sim / demo).abs() < 1e-12, "{loo:?}");
+    // some fold differs from its recording, so that the mean is not trivially 1
+    assert!(loo.reached_goal >= 0.6 && loo.macro_similarity < 1.0, "{loo:?}");
+    // each fold is the model trained without its recording, bit for bit
+    for (i, fold) in loo.folds.iter().enumerate() {
+        let rest: Vec<_> = recs
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, r)| r.clone())
+            .collect();
+        let data = TrainingSet::from_recordings(&rest).with_segments_of(&others);
+        let model = Hierarchy::train(Task::TableForOne, &data, nav(), &params).unwrap();
+        assert_eq!(&model.compare(&recs[i]).unwrap(), fold, "fold {i}");
+    }
+}
+
+#[test]
+fn a_walk_is_as_long_as_its_steps() {
+    use hirl_scene::{Cell, WalkingPath, Zone};
+    let cells = [(0, 0), (1, 0), (2, 1), (2, 3)]
+        .map(|(ix, iy)| Cell { ix, iy })
+        .to_vec();
+    let path = WalkingPath {
+        from: Zone::Table,
+        to: Zone::BigShelf,
+        start: 0,
+        end: 9,
+        cells,
+    };
+    // a straight step, a diagonal one and a jump of two
+    let expected = (1.0 + 2f64.sqrt() + 2.0) * 0.25;
+    assert!((walk_length_m(&path, 0.25) - expected).abs() < 1e-12);
 }
 
 #[test]

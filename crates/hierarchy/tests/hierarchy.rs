@@ -165,7 +165,12 @@ fn a_macro_action_without_demonstrations_ends_the_run_at_its_branch() {
     for segments in &mut data.segments {
         segments.retain(|s| s.macro_action.is_some_and(|m| m.to_table()));
     }
-    let model = Hierarchy::train(Task::TableForOne, &data, nav(), &HierarchyParams::default()).unwrap();
+    let params = HierarchyParams {
+        max_macro_actions: 12,
+        ..HierarchyParams::default()
+    };
+    let model = Hierarchy::train(Task::TableForOne, &data, nav(), &params).unwrap();
+    assert_eq!(model.params(), &params);
     let laden: WorldState = "0,0,0,0,0,0,0,0,0,0,0".parse().unwrap();
     let e = model.run(laden).unwrap();
     assert!(
@@ -216,6 +221,9 @@ fn bad_input_is_refused_with_what_is_wrong() {
     assert!(e.to_string().contains("on small_shelf, which takes no plate"), "{e}");
     let e = leave_one_out(Task::TableForOne, &recs[..1], &[], &nav(), &params).unwrap_err();
     assert!(matches!(e, HierarchyError::TooFewRecordings { found: 1 }), "{e}");
+    // two are enough
+    let loo = leave_one_out(Task::TableForOne, &recs[..2], &[], &nav(), &params).unwrap();
+    assert_eq!(loo.folds.len(), 2);
     let bad = HierarchyParams {
         max_macro_actions: 0,
         ..params

@@ -279,6 +279,16 @@ fn theorem_3_ends_paths_where_episodes_end_and_refuses_unavailable_actions() {
     assert_eq!((t3.states_with_path, t3.satisfied, t3.min_reach), (2, 1, 0.0));
     let t3 = theorem3(&m, &[], &[vec![go, on], vec![go], vec![]], &goal, 0.9, 0.5).unwrap();
     assert!(t3.holds && (t3.min_reach - 0.81).abs() < 1e-12, "{t3:?}");
+    // the condition is strict: a reach probability equal to δ does not satisfy it
+    let at = theorem3(&m, &[], &[vec![go, on], vec![go], vec![]], &goal, 0.9, t3.min_reach).unwrap();
+    assert_eq!((at.satisfied, at.holds), (1, false));
+    // an action past the model's last
+    let past = Choice::Primitive(ActionId(2));
+    let err = theorem3(&m, &[], &[vec![go, past], vec![go], vec![]], &goal, 0.9, 0.5).unwrap_err();
+    assert!(
+        matches!(err, PartitionError::UnavailableChoice { state: StateId(0), .. }),
+        "{err:?}"
+    );
     // action 1 is in range but not offered in 1
     let err = theorem3(&m, &[], &[vec![go], vec![on], vec![]], &goal, 0.9, 0.5).unwrap_err();
     assert!(

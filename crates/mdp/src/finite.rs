@@ -512,6 +512,8 @@ mod tests {
         assert!((row[1].prob - 0.5).abs() < 1e-15);
         assert!((row[1].reward - 3.0).abs() < 1e-15);
         assert!((m.expected_reward(StateId(0), ActionId(0)) - 1.5).abs() < 1e-15);
+        // the merged row is stored once
+        assert_eq!(m.n_transitions(), 2);
     }
 
     #[test]

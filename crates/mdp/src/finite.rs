@@ -517,6 +517,15 @@ mod tests {
     }
 
     #[test]
+    fn start_states_of_probability_zero_are_left_out() {
+        let mut b = FiniteMdp::builder(3, 1);
+        chain(&mut b);
+        b.initial([(0, 0.5), (1, 0.0), (0, 0.5)]);
+        let m = b.build().unwrap();
+        assert_eq!(m.initial_distribution(), [(StateId(0), 1.0)]);
+    }
+
+    #[test]
     fn errors_name_state_action_and_value() {
         let s = |i| StateId(i);
         let a = |i| ActionId(i);

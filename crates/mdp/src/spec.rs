@@ -299,6 +299,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn terminal_states_must_be_below_the_state_count() {
+        let text = |terminal: u32| {
+            format!(
+                r#"{{"n_states": 2, "n_actions": 1, "transitions": [[0, 0, 1.0, 1, 0.0, false]], "terminal_states": [{terminal}]}}"#
+            )
+        };
+        assert!(parse_json(&text(1)).unwrap().is_terminal(StateId(1)));
+        assert_eq!(
+            parse_json(&text(2)).unwrap_err(),
+            MdpError::StateOutOfRangeIn {
+                field: "terminal_states",
+                state: 2,
+                n_states: 2
+            }
+        );
+    }
+
+    #[test]
     fn json_rows_name_the_row() {
         let text = r#"{"n_states": 2, "n_actions": 1,
             "transitions": [[0, 0, 1.0, 1, 0.0, false], [1, 0, 1.0, 4, 0.0, false]]}"#;

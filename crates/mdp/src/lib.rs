@@ -57,6 +57,8 @@ mod sample;
 pub mod solve;
 mod space;
 pub mod spec;
+#[cfg(test)]
+mod test_models;
 
 pub use deterministic::DeterministicMdp;
 pub use error::{Format, MdpError, PROBABILITY_TOLERANCE, Result};

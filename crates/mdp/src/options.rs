@@ -830,6 +830,7 @@ impl<'m, M: Mdp + ?Sized> Smdp<'m, M> {
 mod tests {
     use super::*;
     use crate::solve::DENSE_LIMIT;
+    use crate::test_models::chain;
     use crate::{FiniteMdp, ValueIteration, rng_stream};
 
     /// A corridor 0 - 1 - 2 - 3 (terminal) with slip: "right" moves right w.p. 0.8, stays w.p. 0.2.
@@ -846,17 +847,6 @@ mod tests {
         }
         b.terminal(3).initial_state(0);
         b.build().unwrap()
-    }
-
-    /// A chain 0 → 1 → … → n − 1 (terminal) by its one action, `reward` a step, and the
-    /// policy that takes it wherever it can.
-    fn chain(n: usize, reward: f64) -> (FiniteMdp, DeterministicPolicy) {
-        let mut b = FiniteMdp::builder(n, 1);
-        for s in 0..n - 1 {
-            b.transition(s, 0, s + 1, 1.0, reward);
-        }
-        let right = (0..n).map(|s| (s + 1 < n).then_some(ActionId(0))).collect();
-        (b.terminal(n - 1).build().unwrap(), DeterministicPolicy::new(right))
     }
 
     fn go_right_until(mdp: &FiniteMdp, goal: usize) -> MarkovOption {

@@ -168,6 +168,7 @@ pub fn evaluate_policy_exact<M: Mdp + ?Sized, P: Policy>(model: &M, policy: &P, 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_models::{chain, paying_loop};
 
     #[test]
     fn dense_systems_are_refused_only_past_the_limit() {
@@ -182,12 +183,7 @@ mod tests {
         );
         // a model one state past the limit is refused before anything is allocated
         let n = DENSE_LIMIT + 1;
-        let mut b = crate::FiniteMdp::builder(n, 1);
-        for s in 0..n - 1 {
-            b.transition(s, 0, s + 1, 1.0, -1.0);
-        }
-        let m = b.terminal(n - 1).build().unwrap();
-        let policy = crate::StochasticPolicy::uniform(&m);
+        let (m, policy) = chain(n, -1.0);
         assert_eq!(
             evaluate_policy_exact(&m, &policy, 0.9),
             Err(MdpError::TooLarge {
@@ -201,9 +197,7 @@ mod tests {
     #[test]
     fn iterative_evaluation_counts_its_sweeps_and_stops_at_the_tolerance_or_the_limit() {
         // one state that pays 1 and stays: v_k = 2 (1 − 2^−k), a residual of 2^{1−k} after sweep k
-        let mut b = crate::FiniteMdp::builder(1, 1);
-        b.transition(0, 0, 0, 1.0, 1.0);
-        let m = b.build().unwrap();
+        let m = paying_loop(1.0);
         let policy = crate::StochasticPolicy::uniform(&m);
         let e = PolicyEvaluation::new(0.5).epsilon(1e-3).evaluate(&m, &policy).unwrap();
         assert_eq!((e.iterations, e.converged, e.residual), (11, true, 2f64.powi(-10)));
@@ -215,10 +209,7 @@ mod tests {
         assert_eq!((e.iterations, e.converged, e.residual), (5, false, 2f64.powi(-4)));
         assert_eq!(e.values, [1.9375]);
         // values that leave the range of f64 are an error naming the sweep
-        let mut b = crate::FiniteMdp::builder(1, 1);
-        b.transition(0, 0, 0, 1.0, 1e308);
-        let m = b.build().unwrap();
-        let policy = crate::StochasticPolicy::uniform(&m);
+        let m = paying_loop(1e308);
         let e = PolicyEvaluation::new(1.0).evaluate(&m, &policy).unwrap_err();
         assert!(matches!(e, MdpError::NonFiniteIterate { sweep: 2, .. }), "{e}");
     }

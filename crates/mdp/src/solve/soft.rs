@@ -224,9 +224,7 @@ mod tests {
     #[test]
     fn finite_horizon_values_that_overflow_are_an_error() {
         // one state looping on itself with reward 1e308: V_2 = 2e308 is infinite
-        let mut b = crate::FiniteMdp::builder(1, 1);
-        b.transition(0, 0, 0, 1.0, 1e308);
-        let m = b.build().unwrap();
+        let m = crate::test_models::paying_loop(1e308);
         assert!(soft_value_iteration_finite(&m, 1, 1.0, 1.0, None).is_ok());
         assert_eq!(
             soft_value_iteration_finite(&m, 2, 1.0, 1.0, None).unwrap_err(),

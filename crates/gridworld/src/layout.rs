@@ -3,6 +3,7 @@
 
 use crate::error::{GridError, Result, StairwayProblem};
 use serde::Serialize;
+use std::collections::HashMap;
 use std::fmt;
 
 /// A cell of a floor map: floor, row (0 at the top of the map) and column (0 at the left).
@@ -312,8 +313,17 @@ impl Layout {
     }
 
     fn add_stairways(&mut self, stairways: &[Stairway], stair_marks: &[(Cell, char)]) -> Result<()> {
-        let mark_at = |cell: Cell| stair_marks.iter().find(|(c, _)| *c == cell).map(|(_, m)| *m);
-        let mut ends: Vec<(Cell, usize)> = Vec::new();
+        if stairways.len() > usize::from(u16::MAX) {
+            return Err(GridError::InvalidParameter {
+                name: "stairways",
+                value: stairways.len() as f64,
+                expected: "at most 65 535 stairways",
+            });
+        }
+        // a map holds one character per cell, so each cell has at most one mark
+        let marks: HashMap<Cell, char> = stair_marks.iter().copied().collect();
+        // the stairway each end cell belongs to
+        let mut ends: HashMap<Cell, usize> = HashMap::with_capacity(2 * stairways.len());
         for (k, st) in stairways.iter().enumerate() {
             let fail = |problem| GridError::Stairway { stairway: k, problem };
             if st.length == 0 {
@@ -329,21 +339,15 @@ impl Layout {
                 if self.place_index_of_cell(end).is_none() {
                     return Err(fail(StairwayProblem::EndNotFree { cell: end }));
                 }
-                if mark_at(end) != Some(mark) {
+                if marks.get(&end) != Some(&mark) {
                     return Err(fail(StairwayProblem::EndNotMarked { cell: end, mark }));
                 }
-                if let Some(&(_, other)) = ends.iter().find(|(c, _)| *c == end) {
+                if let Some(&other) = ends.get(&end) {
                     return Err(fail(StairwayProblem::SharedEnd { cell: end, other }));
                 }
-                ends.push((end, k));
+                ends.insert(end, k);
             }
-            if stairways.len() > usize::from(u16::MAX) {
-                return Err(GridError::InvalidParameter {
-                    name: "stairways",
-                    value: stairways.len() as f64,
-                    expected: "at most 65 535 stairways",
-                });
-            }
+            // below 65 536 by the check above
             let id = k as u16;
             self.landmarks.push((st.foot, Landmark::StairFoot(id)));
             self.landmarks.push((st.head, Landmark::StairHead(id)));
@@ -359,8 +363,9 @@ impl Layout {
                 expected: "fewer than 4 294 967 295 free cells and stair steps",
             });
         }
+        // in map order, so that the first unused mark is the one named
         for &(cell, mark) in stair_marks {
-            if !ends.iter().any(|(c, _)| *c == cell) {
+            if !ends.contains_key(&cell) {
                 return Err(GridError::UnusedStairMark { mark, cell });
             }
         }

@@ -85,6 +85,45 @@ fn a_floor_may_have_65_535_rows_or_columns_and_no_more() {
     );
 }
 
+/// Two floors joined by `n` one-cell stairways of width 32 768: the feet are the `^` of
+/// the first two rows of floor 0, the heads the `v` right above them on floor 1.
+fn many_stairways(n: usize) -> String {
+    const WIDTH: usize = 32_768;
+    let marked = |mark: char| -> Vec<String> {
+        (0..2)
+            .map(|r| (0..WIDTH).map(|c| if r * WIDTH + c < n { mark } else { '.' }).collect())
+            .collect()
+    };
+    let mut ground = marked('^');
+    ground.push(format!("SG{}", ".".repeat(WIDTH - 2)));
+    let stairways: Vec<String> = (0..n)
+        .map(|k| {
+            let (r, c) = (k / WIDTH, k % WIDTH);
+            format!("(foot: (0, {r}, {c}), head: (1, {r}, {c}), length: 1)")
+        })
+        .collect();
+    format!(
+        "Grid(name: \"t\", task: Navigate, moves: Four, slip: Deterministic, rewards: ({REWARDS}), floors: [{:?}, {:?}], stairways: [{}])",
+        ground,
+        marked('v'),
+        stairways.join(",")
+    )
+}
+
+#[test]
+fn a_domain_may_have_65_535_stairways_and_no_more() {
+    let top = usize::from(u16::MAX);
+    let world = parse_domain(&many_stairways(top)).unwrap();
+    assert_eq!(world.layout().stairways().len(), top);
+    // three rows of floor 0 and two of floor 1; the stairways have no inner steps
+    assert_eq!(world.n_states(), 5 * 32_768);
+    let e = parse_domain(&many_stairways(top + 1)).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "parameter stairways = 65536 is invalid: at most 65 535 stairways"
+    );
+}
+
 #[test]
 fn a_stair_mark_must_end_a_stairway() {
     let floors = vec![

@@ -103,7 +103,8 @@ pub struct HierarchyLoo {
     pub same_macro_sequence: f64,
     /// Mean macro similarity.
     pub macro_similarity: f64,
-    /// Total metres walked by the runs over total metres walked in the recordings.
+    /// Total metres walked by the runs over total metres walked in the recordings; NaN
+    /// (`null` in JSON) when the recordings walk nowhere.
     pub walk_ratio: f64,
 }
 
@@ -155,16 +156,21 @@ pub fn leave_one_out(
         let model = Hierarchy::train(task, &data, nav.clone(), params).map_err(wrap)?;
         folds.push(model.compare(&recordings[i]).map_err(wrap)?);
     }
+    Ok(pooled(folds))
+}
+
+/// The figures of leave-one-out over `folds` (at least one).
+fn pooled(folds: Vec<Comparison>) -> HierarchyLoo {
     let n = folds.len() as f64;
     let demo_m: f64 = folds.iter().map(|f| f.demonstrated_walk_m).sum();
     let sim_m: f64 = folds.iter().map(|f| f.simulated_walk_m).sum();
-    Ok(HierarchyLoo {
+    HierarchyLoo {
         reached_goal: folds.iter().filter(|f| f.reached_goal).count() as f64 / n,
         same_macro_sequence: folds.iter().filter(|f| f.same_macro_sequence).count() as f64 / n,
         macro_similarity: folds.iter().map(|f| f.macro_similarity).sum::<f64>() / n,
         walk_ratio: if demo_m > 0.0 { sim_m / demo_m } else { f64::NAN },
         folds,
-    })
+    }
 }
 
 /// Learns H3 from the walking paths of `recordings` as the `nav` experiment does
@@ -193,4 +199,55 @@ pub fn learn_nav(
         recordings.len(),
         params.horizon,
     )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::EpisodeEnd;
+
+    fn fold(reached_goal: bool, same: bool, similarity: f64, demo_m: f64, sim_m: f64) -> Comparison {
+        Comparison {
+            demonstrated: vec![MacroAction::CupTableToShelves],
+            simulated: vec![MacroAction::CupTableToShelves],
+            same_macro_sequence: same,
+            macro_similarity: similarity,
+            reached_goal,
+            end: if reached_goal {
+                EpisodeEnd::GoalReached
+            } else {
+                EpisodeEnd::PlannerCycles
+            },
+            demonstrated_walk_m: demo_m,
+            simulated_walk_m: sim_m,
+            simulated_branch_actions: 3,
+        }
+    }
+
+    #[test]
+    fn pooled_figures_are_shares_a_mean_and_a_ratio_of_sums() {
+        let folds = vec![
+            fold(true, true, 1.0, 4.0, 5.0),
+            fold(false, false, 0.5, 6.0, 2.0),
+            fold(true, false, 0.75, 0.0, 1.0),
+            fold(false, false, 0.25, 2.0, 0.0),
+        ];
+        let loo = pooled(folds.clone());
+        assert_eq!(loo.reached_goal, 0.5);
+        assert_eq!(loo.same_macro_sequence, 0.25);
+        assert_eq!(loo.macro_similarity, 0.625);
+        // (5 + 2 + 1 + 0) / (4 + 6 + 0 + 2), not a mean of per-fold ratios
+        assert_eq!(loo.walk_ratio, 8.0 / 12.0);
+        assert_eq!(loo.folds, folds);
+    }
+
+    #[test]
+    fn the_walk_ratio_of_recordings_that_walk_nowhere_is_nan() {
+        let loo = pooled(vec![fold(true, true, 1.0, 0.0, 0.0), fold(true, true, 1.0, 0.0, 3.0)]);
+        assert!(loo.walk_ratio.is_nan());
+        assert_eq!(loo.reached_goal, 1.0);
+        // a recording that walks a little gives a ratio again
+        let loo = pooled(vec![fold(true, true, 1.0, 0.0, 3.0), fold(true, true, 1.0, 1.5, 0.0)]);
+        assert_eq!(loo.walk_ratio, 2.0);
+    }
 }

@@ -517,6 +517,14 @@ mod tests {
                 ..p.clone()
             },
             LearnParams {
+                gradient_tolerance: f64::INFINITY,
+                ..p.clone()
+            },
+            LearnParams {
+                gradient_tolerance: -1e-9,
+                ..p.clone()
+            },
+            LearnParams {
                 max_run_steps: 0,
                 ..p.clone()
             },
@@ -529,6 +537,127 @@ mod tests {
         let plate = BranchState::new(ObjectKind::Plate, 4, 0, 0, Zone::Table, false).unwrap();
         assert!(matches!(learned.run(&plate, 10), Err(BranchError::WrongKind { .. })));
         assert!(matches!(learned.action(&plate), Err(BranchError::WrongKind { .. })));
+    }
+
+    /// A second path of H24: the cup from the small shelf, with the person at the table.
+    fn h24_from_the_small_shelf() -> BranchPath {
+        let m = MacroAction::CupShelvesToTable;
+        let mut s = BranchState::new(ObjectKind::Cup, 0, 0, 4, Zone::Table, false).unwrap();
+        let mut states = vec![s];
+        for a in [
+            BranchAction::MoveTo(Zone::SmallShelf),
+            BranchAction::Grasp,
+            BranchAction::MoveTo(Zone::Table),
+            BranchAction::Release,
+        ] {
+            s = s.apply(m, a).unwrap();
+            states.push(s);
+        }
+        BranchPath::new(m, &states, PathOptions::default()).unwrap()
+    }
+
+    #[test]
+    fn a_fit_reports_what_the_optimiser_did() {
+        let m = MacroAction::CupShelvesToTable;
+        let set = FeatureSet::euclidean(&hirl_scene::Scene::lab()).unwrap();
+        let paths = [h24_path(), h24_from_the_small_shelf()];
+        let p = LearnParams::default();
+        let learned = learn(m, &set, &paths, &p).unwrap();
+        assert_eq!(learned.feature_set(), set.name());
+        assert!(learned.converged());
+        assert!(
+            (2..p.max_iterations).contains(&learned.iterations()),
+            "{}",
+            learned.iterations()
+        );
+        // the mean over the paths of Σ_t log π_{T−t}(a_t | s_t) under the learned weights
+        let model = learned.model();
+        let phi = set.features(model).unwrap();
+        let t = learned.horizon();
+        let soft = SoftPolicy::new(model.mdp(), &phi, learned.theta(), &MaxEntParams::new(t), None).unwrap();
+        let mean: f64 = paths
+            .iter()
+            .map(|path| {
+                path.states()
+                    .iter()
+                    .zip(path.actions())
+                    .enumerate()
+                    .map(|(k, (s, a))| {
+                        let id = model.id(s).unwrap();
+                        soft.steps_to_go(t - k).prob(id, ActionId::new(a.index())).ln()
+                    })
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            / 2.0;
+        let ll = learned.log_likelihood().unwrap();
+        assert!(ll < 0.0 && (ll - mean).abs() < 1e-9, "{ll} against {mean}");
+        // the policy, state by state, is what `action` says
+        assert_eq!(learned.policy().len(), model.n_states());
+        for (i, s) in model.states().iter().enumerate() {
+            assert_eq!(learned.policy()[i], learned.action(s).unwrap());
+        }
+        // the optimiser's budget and tolerance are the ones given
+        let one = learn(
+            m,
+            &set,
+            &paths,
+            &LearnParams {
+                max_iterations: 1,
+                ..p.clone()
+            },
+        )
+        .unwrap();
+        assert_eq!((one.iterations(), one.converged()), (1, false));
+        let loose = LearnParams {
+            gradient_tolerance: 1e12,
+            ..p.clone()
+        };
+        let at_zero = learn(m, &set, &paths, &loose).unwrap();
+        assert_eq!((at_zero.iterations(), at_zero.converged()), (0, true));
+        assert!(at_zero.theta().iter().all(|&w| w == 0.0));
+        // weights given rather than fitted
+        let given = LearnedBranch::from_weights(m, &set, learned.theta(), &p).unwrap();
+        assert_eq!(
+            (given.converged(), given.iterations(), given.log_likelihood()),
+            (false, 0, None)
+        );
+        assert_eq!(given.policy(), learned.policy());
+    }
+
+    #[test]
+    fn a_restored_branch_is_the_learned_one() {
+        let m = MacroAction::CupShelvesToTable;
+        let set = FeatureSet::euclidean(&hirl_scene::Scene::lab()).unwrap();
+        let learned = learn(
+            m,
+            &set,
+            &[h24_path(), h24_from_the_small_shelf()],
+            &LearnParams::default(),
+        )
+        .unwrap();
+        let fit = FitSummary {
+            converged: learned.converged(),
+            iterations: learned.iterations(),
+            log_likelihood: learned.log_likelihood(),
+        };
+        let model = learned.model();
+        let back = model.restore(&set, learned.theta(), learned.horizon(), fit).unwrap();
+        assert_eq!(back.theta(), learned.theta());
+        assert_eq!(back.policy(), learned.policy());
+        assert_eq!(back.horizon(), learned.horizon());
+        assert_eq!(back.feature_set(), learned.feature_set());
+        assert_eq!(
+            (back.converged(), back.iterations(), back.log_likelihood()),
+            (fit.converged, fit.iterations, fit.log_likelihood)
+        );
+        let e = model.restore(&set, learned.theta(), 0, fit).unwrap_err();
+        assert!(
+            matches!(e, BranchError::InvalidParameter { name: "horizon", .. }),
+            "{e}"
+        );
+        let e = model.restore(&set, &[0.0; 2], 30, fit).unwrap_err();
+        assert!(matches!(e, BranchError::MaxEnt(_)), "{e}");
     }
 
     #[test]

@@ -274,30 +274,22 @@ impl BranchPath {
 }
 
 /// `x → away → y` with nothing else changed becomes `x → y`, or `x` when `y = x`.
+/// `states` must hold no repeats (consecutive equal states).
 fn skip_away(states: &[BranchState]) -> Vec<BranchState> {
     let mut out: Vec<BranchState> = Vec::with_capacity(states.len());
-    let mut i = 0;
-    while i < states.len() {
-        let s = states[i];
+    for (i, &s) in states.iter().enumerate() {
+        // `states` holds no repeats, so a neighbour that differs from `s` in its zone
+        // alone is not away itself
         let transit = i > 0
             && i + 1 < states.len()
             && s.zone() == Zone::Away
-            && states[i - 1].zone() != Zone::Away
-            && states[i + 1].zone() != Zone::Away
             && same_but_zone(&states[i - 1], &s)
             && same_but_zone(&s, &states[i + 1]);
-        if transit {
-            if out.last() == Some(&states[i + 1]) {
-                i += 2; // there and back: drop both
-            } else {
-                i += 1;
-            }
-            continue;
-        }
-        if out.last() != Some(&s) {
+        // there and back (`x → away → x`) leaves `x` once: a state equal to the last one
+        // kept is not kept again
+        if !transit && out.last() != Some(&s) {
             out.push(s);
         }
-        i += 1;
     }
     out
 }
@@ -393,6 +385,48 @@ mod tests {
         // a segment that starts away keeps its first state
         let from_away = [cup(3, 0, 1, Zone::Away, false), cup(3, 0, 1, Zone::Table, false)];
         assert_eq!(skip_away(&from_away), from_away.to_vec());
+    }
+
+    #[test]
+    fn only_a_pass_through_away_that_changes_nothing_else_is_dropped() {
+        let x = cup(3, 0, 1, Zone::Table, false);
+        let y = cup(3, 0, 1, Zone::BigShelf, false);
+        let away = cup(3, 0, 1, Zone::Away, false);
+        assert_eq!(skip_away(&[x, away, y]), vec![x, y]);
+        // there and back, twice
+        assert_eq!(skip_away(&[x, away, x, away, x]), vec![x]);
+        assert_eq!(skip_away(&[y, x, away, x, y]), vec![y, x, y]);
+        // the cup was grasped on the way away, or put down on the way back: a real step,
+        // kept on either side
+        let held_away = cup(2, 0, 1, Zone::Away, true);
+        let held_at_shelf = cup(2, 0, 1, Zone::BigShelf, true);
+        assert_eq!(
+            skip_away(&[x, held_away, held_at_shelf]),
+            vec![x, held_away, held_at_shelf]
+        );
+        let shelved = cup(2, 1, 1, Zone::BigShelf, false);
+        assert_eq!(skip_away(&[x, away, shelved]), vec![x, away, shelved]);
+        let moved = cup(3, 1, 0, Zone::BigShelf, false);
+        assert_eq!(skip_away(&[x, away, moved]), vec![x, away, moved]);
+        // away first or last is no pass-through
+        assert_eq!(skip_away(&[x, away]), vec![x, away]);
+        assert_eq!(skip_away(&[away, x]), vec![away, x]);
+        assert_eq!(skip_away(&[away]), vec![away]);
+        assert!(skip_away(&[]).is_empty());
+    }
+
+    #[test]
+    fn a_segment_that_ends_away_is_unfinished_whatever_the_options() {
+        let x = cup(3, 0, 1, Zone::Table, false);
+        let away = cup(3, 0, 1, Zone::Away, false);
+        for skip_away_transits in [false, true] {
+            let options = PathOptions {
+                skip_away_transits,
+                ..PathOptions::default()
+            };
+            let e = BranchPath::new(H21, &[x, away], options).unwrap_err();
+            assert!(matches!(e, BranchError::Unfinished { .. }), "{e}");
+        }
     }
 
     #[test]

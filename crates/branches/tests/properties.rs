@@ -3,7 +3,8 @@
 //! back, and leave-one-out does not depend on the order of the segments.
 
 use hirl_branches::{
-    BranchModel, BranchPath, FeatureSet, LearnParams, LearnedBranch, PathOptions, RunEnd, learn, leave_one_out,
+    BranchModel, BranchPath, Coverage, FeatureSet, LearnParams, LearnedBranch, PathOptions, RunEnd, coverage, learn,
+    leave_one_out,
 };
 use hirl_scene::{BranchAction, BranchState, MacroAction, Scene, Zone};
 use proptest::prelude::*;
@@ -124,6 +125,50 @@ proptest! {
                 prop_assert!(repaired.steps() <= path.steps() + 1);
             }
         }
+    }
+
+    #[test]
+    fn coverage_counts_how_the_runs_from_every_state_end(
+        m in branch(),
+        theta in proptest::array::uniform5(-3.0f64..3.0),
+        max_steps in 1usize..12,
+    ) {
+        let learned = LearnedBranch::from_weights(m, &euclidean(), &theta, &LearnParams::default()).unwrap();
+        let model = learned.model();
+        let mut tally = Coverage {
+            states: model.n_states(),
+            can_finish: model.can_finish().iter().filter(|&&c| c).count(),
+            finished: 0,
+            blocked: 0,
+            step_cap: 0,
+        };
+        for (i, s) in model.states().iter().enumerate() {
+            let run = learned.run(s, max_steps).unwrap();
+            prop_assert_eq!(run.states.len(), run.actions.len() + 1);
+            prop_assert!(run.actions.len() <= max_steps);
+            match run.end {
+                RunEnd::Finished => {
+                    prop_assert!(model.can_finish()[i]);
+                    prop_assert_eq!(run.actions.last(), Some(&BranchAction::Release));
+                    tally.finished += 1;
+                }
+                RunEnd::Blocked { loop_start } => {
+                    // the last state is the first to come back, at `loop_start`
+                    let (last, before) = run.states.split_last().unwrap();
+                    prop_assert_eq!(before[loop_start], *last);
+                    for (k, a) in before.iter().enumerate() {
+                        prop_assert!(before[k + 1..].iter().all(|b| b != a));
+                    }
+                    tally.blocked += 1;
+                }
+                RunEnd::StepCap => {
+                    prop_assert_eq!(run.actions.len(), max_steps);
+                    tally.step_cap += 1;
+                }
+            }
+        }
+        prop_assert_eq!(&coverage(&learned, max_steps).unwrap(), &tally);
+        prop_assert!(tally.blocked + tally.step_cap >= tally.states - tally.can_finish);
     }
 
     #[test]

@@ -431,6 +431,42 @@ mod tests {
     }
 
     #[test]
+    fn cells_and_points_at_the_edges_of_the_grid() {
+        let map = CostMap::uniform(17, 17, 0.1, vec![false; 289]).unwrap();
+        assert!(map.contains(Cell::new(16, 16)));
+        assert!(!map.contains(Cell::new(17, 0)));
+        assert!(!map.contains(Cell::new(0, 17)));
+        let c = map.center(Cell::new(3, 5));
+        assert!((c.x - 0.35).abs() < 1e-12 && (c.y - 0.55).abs() < 1e-12, "{c:?}");
+        assert_eq!(map.cell_at(Point::new(0.0, 0.0)).unwrap(), Cell::new(0, 0));
+        // 1.7 is below 17 · 0.1 = 1.7000000000000002 but 1.7 / 0.1 rounds to 17: still the
+        // last cell
+        assert_eq!(map.cell_at(Point::new(1.7, 1.7)).unwrap(), Cell::new(16, 16));
+        let edge = 17.0 * 0.1;
+        for p in [
+            Point::new(edge, 0.5),
+            Point::new(0.5, edge),
+            Point::new(-1e-12, 0.5),
+            Point::new(0.5, -1e-12),
+        ] {
+            assert!(matches!(map.cell_at(p), Err(NavError::PointOffGrid { .. })), "{p:?}");
+        }
+        // a path through an obstacle, or off the grid where the id would wrap onto the next
+        // row, has no cost
+        let mut blocked = vec![false; 289];
+        blocked[1] = true;
+        let walled = CostMap::uniform(17, 17, 0.1, blocked).unwrap();
+        assert_eq!(walled.path_cost(&[Cell::new(0, 0), Cell::new(1, 0)]), None);
+        assert_eq!(walled.path_cost(&[Cell::new(0, 1), Cell::new(0, 2)]), Some(1.0));
+        assert_eq!(map.path_cost(&[Cell::new(16, 0), Cell::new(17, 0)]), None);
+        // fewer than two points: length +0
+        for points in [&[][..], &[Point::new(1.0, 2.0)][..]] {
+            let l = polyline_length(points);
+            assert!(l == 0.0 && l.is_sign_positive(), "{l}");
+        }
+    }
+
+    #[test]
     fn the_lab_terrain_blocks_furniture_and_walls_and_costs_are_non_negative() {
         let scene = Scene::lab();
         let t = Terrain::new(&scene);

@@ -324,6 +324,37 @@ mod tests {
     }
 
     #[test]
+    fn cells_off_the_grid_have_no_distance_or_path() {
+        let m = map();
+        let src = Cell::new(3, 2);
+        let sp = shortest_paths(&m, src).unwrap();
+        assert_eq!(sp.source(), src);
+        // the last column and row are on the grid; one past is not, even where the id would
+        // fall on the next row or past the end
+        assert!(sp.distance(Cell::new(4, 1)).is_some());
+        assert!(sp.distance(Cell::new(1, 3)).is_some());
+        for off in [Cell::new(5, 1), Cell::new(0, 4), Cell::new(5, 3)] {
+            assert_eq!(sp.distance(off), None, "{off:?}");
+            assert_eq!(sp.path_to(off), None, "{off:?}");
+        }
+        // the petgraph graph: a node per cell, and the same refusals
+        let g = GridGraph::new(&m);
+        assert_eq!(g.graph().node_count(), 20);
+        assert_eq!(g.graph().edge_count(), g.edge_count());
+        assert!(g.edge_count() > 0);
+        for (off, ix, iy) in [(Cell::new(5, 1), 5, 1), (Cell::new(0, 4), 0, 4)] {
+            assert!(
+                matches!(
+                    g.distances(off),
+                    Err(NavError::CellOffGrid { ix: x, iy: y, nx: 5, ny: 4 }) if x == ix && y == iy
+                ),
+                "{off:?}"
+            );
+        }
+        assert!(g.distances(Cell::new(4, 3)).is_ok());
+    }
+
+    #[test]
     fn errors_name_the_cells() {
         let m = map();
         assert!(matches!(

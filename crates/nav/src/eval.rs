@@ -208,3 +208,19 @@ pub fn leave_one_out(
         folds,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_distance_to_an_empty_set_is_zero_either_way() {
+        let a = [Point::new(0.0, 0.0), Point::new(3.0, 4.0)];
+        assert_eq!(modified_hausdorff(&a, &[]), 0.0);
+        assert_eq!(modified_hausdorff(&[], &a), 0.0);
+        assert_eq!(modified_hausdorff(&[], &[]), 0.0);
+        // one point against two: from it 0 (its nearest), from them (0 + 5) / 2
+        assert_eq!(modified_hausdorff(&a[..1], &a), 2.5);
+        assert_eq!(modified_hausdorff(&a, &a[..1]), 2.5);
+    }
+}

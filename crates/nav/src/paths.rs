@@ -219,4 +219,82 @@ mod tests {
             "the straight line crosses the table"
         );
     }
+
+    #[test]
+    fn repeats_are_merged_and_steps_counted() {
+        let scene = Scene::lab();
+        let t = Terrain::new(&scene);
+        let u = t.uniform_cost_map().unwrap();
+        let table = t.grid().cell_at(scene.furniture()[0].footprint().center()).unwrap();
+        let a = Cell::new(table.ix - 20, table.iy);
+        let b = Cell::new(a.ix + 1, a.iy);
+        let r = repair(&t, &u, &[a, a, b, b, b]).unwrap();
+        assert_eq!(r, vec![a, b]);
+        // a cell of the table's edge is moved onto a free cell; right after that cell, it is
+        // a repeat
+        let edge = (0..20)
+            .map(|k| Cell::new(a.ix + k, a.iy))
+            .find(|&c| t.is_blocked(c))
+            .unwrap();
+        let free = nearest_free(&u, edge);
+        assert!(!t.is_blocked(free) && free.is_adjacent8(edge));
+        assert_eq!(repair(&t, &u, &[free, edge]).unwrap(), vec![free]);
+        let path = |cells: Vec<Cell>| NavPath {
+            from: Zone::Table,
+            to: Zone::BigShelf,
+            cells,
+        };
+        assert_eq!(path(vec![a]).steps(), 0);
+        assert_eq!(path(vec![a, b, a]).steps(), 2);
+        assert_eq!((path(vec![a, b, a]).start(), path(vec![a, b]).end()), (a, b));
+    }
+
+    #[test]
+    fn the_nearest_free_cell_is_found_breadth_first_in_move_order() {
+        // 6 × 5, the cells listed blocked
+        let map = |blocked_cells: &[(u16, u16)]| {
+            let mut blocked = vec![false; 30];
+            for &(x, y) in blocked_cells {
+                blocked[usize::from(y) * 6 + usize::from(x)] = true;
+            }
+            CostMap::uniform(6, 5, 1.0, blocked).unwrap()
+        };
+        let c = Cell::new;
+        // free: itself
+        assert_eq!(nearest_free(&map(&[]), c(2, 2)), c(2, 2));
+        // all eight neighbours free: the first move, north (y − 1), then north-east
+        assert_eq!(nearest_free(&map(&[(3, 2)]), c(3, 2)), c(3, 1));
+        assert_eq!(nearest_free(&map(&[(3, 2), (3, 1)]), c(3, 2)), c(4, 1));
+        // in the corners, the moves off the grid are skipped
+        assert_eq!(nearest_free(&map(&[(0, 0), (1, 0), (0, 1)]), c(0, 0)), c(1, 1));
+        assert_eq!(nearest_free(&map(&[(5, 4), (4, 4), (5, 3)]), c(5, 4)), c(4, 3));
+        assert_eq!(nearest_free(&map(&[(5, 0), (4, 0), (5, 1), (4, 1)]), c(5, 0)), c(5, 2));
+        assert_eq!(nearest_free(&map(&[(0, 4), (0, 3), (1, 4), (1, 3)]), c(0, 4)), c(0, 2));
+        // inside a 3 × 3 block: two steps, the north neighbour's north first
+        let block: Vec<(u16, u16)> = (2..5).flat_map(|x| (1..4).map(move |y| (x, y))).collect();
+        assert_eq!(nearest_free(&map(&block), c(3, 2)), c(3, 0));
+        // with the top row blocked too, the free cells two steps away are reached first
+        // through the north-east neighbour, and the first of them in move order is east
+        let mut deeper = block.clone();
+        deeper.extend((0..6).map(|x| (x, 0)));
+        assert_eq!(nearest_free(&map(&deeper), c(3, 2)), c(5, 1));
+        // nothing free: the cell itself
+        let all: Vec<(u16, u16)> = (0..6).flat_map(|x| (0..5).map(move |y| (x, y))).collect();
+        assert_eq!(nearest_free(&map(&all), c(3, 2)), c(3, 2));
+    }
+
+    #[test]
+    fn a_path_is_cut_at_its_first_cell_nearest_the_way_point() {
+        let u = CostMap::uniform(10, 3, 1.0, vec![false; 30]).unwrap();
+        let c = Cell::new;
+        let goal = c(9, 1);
+        let out = toward(&u, &[c(0, 1), c(5, 1), c(6, 1), c(5, 2)], goal).unwrap();
+        assert_eq!(out, vec![c(0, 1), c(5, 1), c(6, 1), c(7, 1), c(8, 1), c(9, 1)]);
+        // at a tie, the first of the nearest cells
+        let out = toward(&u, &[c(0, 1), c(6, 1), c(5, 1), c(6, 1)], goal).unwrap();
+        assert_eq!(out, vec![c(0, 1), c(6, 1), c(7, 1), c(8, 1), c(9, 1)]);
+        // a path through the goal is cut there
+        let out = toward(&u, &[c(8, 0), c(9, 1), c(8, 1)], goal).unwrap();
+        assert_eq!(out, vec![c(8, 0), c(9, 1)]);
+    }
 }

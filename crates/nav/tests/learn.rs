@@ -86,8 +86,49 @@ fn learning_and_leave_one_out_on_three_recordings() {
                 .all(|d| d.is_finite() && *d >= 0.0)
         );
     }
-    let mean = loo.folds.iter().flat_map(|f| f.nav_mhd_m.iter()).sum::<f64>() / n_paths as f64;
-    assert!((mean - loo.nav_mhd_m).abs() < 1e-12);
+    let mean = |f: fn(&hirl_nav::eval::Fold) -> &Vec<f64>| {
+        loo.folds.iter().flat_map(|x| f(x).iter()).sum::<f64>() / n_paths as f64
+    };
+    assert!((mean(|f| &f.nav_mhd_m) - loo.nav_mhd_m).abs() < 1e-12);
+    assert!((mean(|f| &f.straight_mhd_m) - loo.baseline_straight_mhd_m).abs() < 1e-12);
+    assert!((mean(|f| &f.uniform_mhd_m) - loo.baseline_uniform_mhd_m).abs() < 1e-12);
+    // each fold is both models learned without its recording and scored on its walks
+    let constant = NavMdp::new(&terrain, FeatureSet::Constant).unwrap();
+    for (i, f) in loo.folds.iter().enumerate() {
+        assert_eq!((f.held_out, f.paths), (i, recs[i].len()));
+        let train: Vec<NavPath> = recs
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .flat_map(|(_, r)| r.iter().cloned())
+            .collect();
+        let train = conditioned(&scene, &uniform, &train).unwrap();
+        let held = conditioned(&scene, &uniform, &recs[i]).unwrap();
+        let nav = learn_paths(&mdp, &train, &p).unwrap();
+        let base = learn_paths(&constant, &train, &p).unwrap();
+        assert_eq!(f.weights, nav.weights, "fold {i}");
+        assert_eq!(f.uniform_weight, base.weights[0], "fold {i}");
+        assert_eq!((f.iterations, f.converged), (nav.iterations, nav.converged));
+        let (ll, steps) = log_likelihood(&mdp, &held, &nav.weights, p.horizon).unwrap();
+        let (ll_u, _) = log_likelihood(&constant, &held, &base.weights, p.horizon).unwrap();
+        assert_eq!(f.steps, steps);
+        assert!((f.nav_nll + ll / steps as f64).abs() < 1e-12, "fold {i}");
+        assert!((f.uniform_nll + ll_u / steps as f64).abs() < 1e-12, "fold {i}");
+    }
+    // the pooled likelihoods are per step over all held-out steps, not means of the folds
+    let steps: usize = loo.folds.iter().map(|f| f.steps).sum();
+    let pooled = |f: fn(&hirl_nav::eval::Fold) -> f64| {
+        loo.folds.iter().map(|x| f(x) * x.steps as f64).sum::<f64>() / steps as f64
+    };
+    assert!((pooled(|f| f.nav_nll) - loo.nav_nll).abs() < 1e-12);
+    assert!((pooled(|f| f.uniform_nll) - loo.baseline_uniform_nll).abs() < 1e-12);
+    // fewer than two recordings with walks: no folds
+    for few in [&recs[..1], &[recs[0].clone(), Vec::new()][..]] {
+        assert!(matches!(
+            leave_one_out(&scene, &terrain, few, &p),
+            Err(hirl_nav::NavError::TooFewRecordings { found: 1 })
+        ));
+    }
     // the recorded walks keep clear of the furniture; the straight line does not
     assert!(loo.baseline_straight_mhd_m > 0.0);
     let again = leave_one_out(&scene, &terrain, &recs, &p).unwrap();
@@ -110,9 +151,11 @@ proptest! {
             recordings: 1, paths: 2, steps: 3, horizon: 4,
             log_likelihood_per_step: -0.5, iterations: 5, converged: false,
         };
-        let m = NavModel::new(Scene::lab_ron(), names, weights.clone(), training).unwrap();
+        let m = NavModel::new(Scene::lab_ron(), names.clone(), weights.clone(), training).unwrap();
         let back = NavModel::from_ron(&m.to_ron().unwrap()).unwrap();
         prop_assert_eq!(back.weights(), &weights[..]);
+        prop_assert_eq!(back.names(), &names[..]);
+        prop_assert_eq!(m.names(), &names[..]);
         prop_assert_eq!(back.cost_map(), m.cost_map());
         prop_assert!(back.cost_map().costs().iter().zip(back.cost_map().blocked()).all(|(&c, &b)| b || c > 0.0));
     }
@@ -140,4 +183,122 @@ fn paths_off_the_grid_or_without_cells_are_errors() {
         cells: vec![],
     };
     assert!(conditioned(&scene, &uniform, &[empty]).is_err());
+    // a path of horizon + 1 cells fits the horizon; one cell more does not
+    let walk: Vec<hirl_scene::Cell> = (20..24).map(|x| hirl_scene::Cell::new(x, 20)).collect();
+    assert!(mdp.problem(std::slice::from_ref(&walk), 3).is_ok());
+    let e = mdp.problem(&[walk.clone(), walk], 2).err().unwrap();
+    assert!(
+        matches!(
+            e,
+            hirl_nav::NavError::PathTooLong {
+                path: 0,
+                steps: 3,
+                horizon: 2
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn learning_parameters_are_checked_and_named() {
+    let good = LearnParams::default();
+    assert!(good.check().is_ok());
+    // tolerances of 0 ask for the whole budget: allowed
+    let exact = LearnParams {
+        gradient_tolerance: 0.0,
+        ll_tolerance: 0.0,
+        ..good.clone()
+    };
+    assert!(exact.check().is_ok());
+    let cases: [(LearnParams, &str); 10] = [
+        (
+            LearnParams {
+                horizon: 0,
+                ..good.clone()
+            },
+            "horizon",
+        ),
+        (
+            LearnParams {
+                initial_weight: 0.0,
+                ..good.clone()
+            },
+            "initial_weight",
+        ),
+        (
+            LearnParams {
+                initial_weight: f64::INFINITY,
+                ..good.clone()
+            },
+            "initial_weight",
+        ),
+        (
+            LearnParams {
+                initial_step: 0.0,
+                ..good.clone()
+            },
+            "initial_step",
+        ),
+        (
+            LearnParams {
+                initial_step: f64::INFINITY,
+                ..good.clone()
+            },
+            "initial_step",
+        ),
+        (
+            LearnParams {
+                gradient_tolerance: -1e-9,
+                ..good.clone()
+            },
+            "gradient_tolerance",
+        ),
+        (
+            LearnParams {
+                gradient_tolerance: f64::NAN,
+                ..good.clone()
+            },
+            "gradient_tolerance",
+        ),
+        (
+            LearnParams {
+                ll_tolerance: -1e-9,
+                ..good.clone()
+            },
+            "ll_tolerance",
+        ),
+        (
+            LearnParams {
+                ll_tolerance: f64::NAN,
+                ..good.clone()
+            },
+            "ll_tolerance",
+        ),
+        (
+            LearnParams {
+                initial_weight: -1.0,
+                ..good.clone()
+            },
+            "initial_weight",
+        ),
+    ];
+    let scene = Scene::from_ron(&coarse_lab()).unwrap();
+    let terrain = Terrain::new(&scene);
+    let mdp = NavMdp::new(&terrain, FeatureSet::Constant).unwrap();
+    let path = vec![hirl_scene::Cell::new(20, 20), hirl_scene::Cell::new(21, 20)];
+    for (bad, name) in cases {
+        let e = bad.check().unwrap_err();
+        assert!(
+            matches!(e, hirl_nav::NavError::InvalidParameter { name: n, .. } if n == name),
+            "{bad:?}: {e}"
+        );
+        // and learning checks them before any work
+        assert_eq!(
+            learn_paths(&mdp, std::slice::from_ref(&path), &bad)
+                .unwrap_err()
+                .to_string(),
+            e.to_string()
+        );
+    }
 }

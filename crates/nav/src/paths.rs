@@ -114,12 +114,19 @@ fn nearest_free(map: &CostMap, c: Cell) -> Cell {
             return x;
         }
         for (dx, dy) in crate::costmap::MOVES {
-            let (vx, vy) = (i32::from(x.ix) + dx, i32::from(x.iy) + dy);
-            if vx < 0 || vy < 0 || vx as usize >= map.nx() || vy as usize >= map.ny() {
+            // a coordinate below 0 fails the conversion
+            let (Ok(vx), Ok(vy)) = (
+                usize::try_from(i32::from(x.ix) + dx),
+                usize::try_from(i32::from(x.iy) + dy),
+            ) else {
+                continue;
+            };
+            if vx >= map.nx() || vy >= map.ny() {
                 continue;
             }
+            // below 65 536: the grid's sides are
             let v = Cell::new(vx as u16, vy as u16);
-            let i = vy as usize * map.nx() + vx as usize;
+            let i = vy * map.nx() + vx;
             if !seen[i] {
                 seen[i] = true;
                 queue.push_back(v);

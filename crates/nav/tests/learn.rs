@@ -122,7 +122,8 @@ fn learning_and_leave_one_out_on_three_recordings() {
     };
     assert!((pooled(|f| f.nav_nll) - loo.nav_nll).abs() < 1e-12);
     assert!((pooled(|f| f.uniform_nll) - loo.baseline_uniform_nll).abs() < 1e-12);
-    // fewer than two recordings with walks: no folds
+    // two recordings are enough; fewer with walks, no folds
+    assert_eq!(leave_one_out(&scene, &terrain, &recs[..2], &p).unwrap().folds.len(), 2);
     for few in [&recs[..1], &[recs[0].clone(), Vec::new()][..]] {
         assert!(matches!(
             leave_one_out(&scene, &terrain, few, &p),

@@ -547,3 +547,37 @@ impl Optimizer {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_projected_norm_drops_only_what_points_out_of_the_feasible_set() {
+        let norm = |theta: &[f64], g: &[f64]| projected_norm(theta, g);
+        // the largest weight is 2: the bound is 2e-10
+        assert_eq!(norm(&[2e-10, 1.0, 2.0], &[-3.0, 4.0, -5.0]), 41f64.sqrt());
+        assert_eq!(norm(&[2e-10, 1.0, 2.0], &[3.0, 4.0, -5.0]), 50f64.sqrt());
+        assert_eq!(norm(&[4.1e-10, 1.0, 2.0], &[-3.0, 4.0, -5.0]), 50f64.sqrt());
+        assert_eq!(norm(&[0.5, 1.0, 2.0], &[-3.0, 4.0, -5.0]), 50f64.sqrt());
+        // weights below 1: the bound is 1e-10
+        assert_eq!(norm(&[1e-10, 0.5], &[-3.0, -4.0]), 4.0);
+        assert_eq!(norm(&[1.5e-10, 0.5], &[-3.0, -4.0]), 5.0);
+    }
+
+    #[test]
+    fn a_small_change_is_relative_to_the_log_likelihood_above_one() {
+        let stop = Stopping {
+            ll_tolerance: 1e-3,
+            ..Stopping::default()
+        };
+        assert!(stop.small_change(-1000.0, -1000.9));
+        assert!(!stop.small_change(-1000.0, -1001.1));
+        assert!(stop.small_change(-1000.0, -999.1));
+        assert!(!stop.small_change(-1000.0, -998.9));
+        // below 1 in size, the tolerance is absolute
+        assert!(stop.small_change(-0.5, -0.5009));
+        assert!(!stop.small_change(-0.5, -0.5011));
+        assert!(stop.small_change(0.0, 0.0009));
+    }
+}

@@ -1,0 +1,296 @@
+//! The optimisers' rules, as their history shows them: parameters are checked, each
+//! stopping rule stops a run on its own, exponentiated gradient's updates and step rule,
+//! and L-BFGS's first step, restarts and line search.
+
+use hirl_maxent::{
+    Demonstration, ExponentiatedGradient, Features, Fit, GradientAscent, Lbfgs, MaxEntError, MaxEntParams,
+    MaxEntProblem, Optimizer, Stopping,
+};
+use hirl_mdp::{DeterministicMdp, StateId};
+
+/// Three states in a row, two actions (back to 0 or on), the last state absorbing.
+fn chain() -> DeterministicMdp {
+    let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
+    DeterministicMdp::new(2, next, vec![0.0; 6], vec![false; 3]).unwrap()
+}
+
+/// One step-cost feature (−1 in the first two states) and one of the middle state alone.
+fn features() -> Features {
+    Features::state(3, 2, vec![-1.0, 0.0, -1.0, -1.0, 0.0, 0.0]).unwrap()
+}
+
+fn demos() -> Vec<Demonstration> {
+    [vec![0, 1, 2], vec![0, 1, 0, 1, 2], vec![0, 1, 2]]
+        .iter()
+        .map(|p| Demonstration::new(p.iter().map(|&s| StateId(s)).collect()).unwrap())
+        .collect()
+}
+
+fn stopping(max_iterations: usize, gradient_tolerance: f64, ll_tolerance: f64) -> Stopping {
+    Stopping {
+        max_iterations,
+        gradient_tolerance,
+        ll_tolerance,
+    }
+}
+
+fn optimisers(stop: Stopping) -> [Optimizer; 3] {
+    [
+        Optimizer::GradientAscent(GradientAscent {
+            step: 0.05,
+            stopping: stop.clone(),
+        }),
+        Optimizer::ExponentiatedGradient(ExponentiatedGradient {
+            stopping: stop.clone(),
+            ..ExponentiatedGradient::default()
+        }),
+        Optimizer::Lbfgs(Lbfgs {
+            stopping: stop,
+            ..Lbfgs::default()
+        }),
+    ]
+}
+
+/// Accepted updates raise the objective above the best so far; rejected ones do not.
+fn assert_monotone(fit: &Fit, start: f64) {
+    let mut best = start;
+    for s in &fit.history {
+        if s.accepted {
+            assert!(s.log_likelihood > best, "{s:?} after {best}");
+            best = s.log_likelihood;
+        } else {
+            // a trial that left the finite range is reported at −∞ (or its norm as NaN)
+            assert!(s.log_likelihood <= best, "{s:?} after {best}");
+        }
+    }
+    assert_eq!(fit.evaluation.objective, best);
+}
+
+#[test]
+fn every_optimiser_checks_its_parameters() {
+    let (mdp, phi) = (chain(), features());
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let good = Stopping::default();
+    let mut bad: Vec<(Optimizer, &str)> = Vec::new();
+    for (stop, name) in [
+        (
+            Stopping {
+                gradient_tolerance: -1e-9,
+                ..good.clone()
+            },
+            "gradient_tolerance",
+        ),
+        (
+            Stopping {
+                gradient_tolerance: f64::NAN,
+                ..good.clone()
+            },
+            "gradient_tolerance",
+        ),
+        (
+            Stopping {
+                ll_tolerance: -1e-9,
+                ..good.clone()
+            },
+            "ll_tolerance",
+        ),
+    ] {
+        for o in optimisers(stop) {
+            bad.push((o, name));
+        }
+    }
+    bad.push((
+        Optimizer::GradientAscent(GradientAscent {
+            step: 0.0,
+            stopping: good.clone(),
+        }),
+        "step",
+    ));
+    let eg = ExponentiatedGradient::default();
+    bad.push((
+        Optimizer::ExponentiatedGradient(ExponentiatedGradient {
+            initial_step: 0.0,
+            ..eg.clone()
+        }),
+        "initial_step",
+    ));
+    bad.push((
+        Optimizer::ExponentiatedGradient(ExponentiatedGradient { min_step: -1.0, ..eg }),
+        "min_step",
+    ));
+    bad.push((
+        Optimizer::Lbfgs(Lbfgs {
+            memory: 0,
+            ..Lbfgs::default()
+        }),
+        "memory",
+    ));
+    bad.push((
+        Optimizer::Lbfgs(Lbfgs {
+            max_line_search: 0,
+            ..Lbfgs::default()
+        }),
+        "max_line_search",
+    ));
+    for (o, name) in bad {
+        let e = o.fit(&problem, &[1.0, 1.0]).unwrap_err();
+        assert!(
+            matches!(e, MaxEntError::InvalidParameter { name: n, .. } if n == name),
+            "{o:?}: {e}"
+        );
+    }
+}
+
+#[test]
+fn each_stopping_rule_stops_a_run_on_its_own() {
+    let (mdp, phi) = (chain(), features());
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta0 = [1.0, 1.0];
+    let start = problem.evaluate(&theta0).unwrap();
+    assert!(
+        start.objective < -1.0,
+        "the relative rule scales by |ℓ| here: {}",
+        start.objective
+    );
+    // a gradient tolerance above the norm: no update at all
+    for o in optimisers(stopping(50, start.grad_norm * 2.0, 0.0)) {
+        let fit = o.fit(&problem, &theta0).unwrap();
+        assert_eq!((fit.iterations, fit.evaluations, fit.converged), (0, 1, true), "{o:?}");
+        assert_eq!(fit.theta, theta0);
+    }
+    // any change of the log-likelihood is small: one accepted update
+    for o in optimisers(stopping(50, 0.0, 1e9)) {
+        let fit = o.fit(&problem, &theta0).unwrap();
+        assert!(fit.converged, "{o:?}");
+        assert_eq!(fit.history.iter().filter(|s| s.accepted).count(), 1, "{o:?}");
+        assert!(fit.history.last().unwrap().accepted);
+    }
+    // neither rule can hold: the whole budget
+    for o in optimisers(stopping(7, 0.0, 0.0)) {
+        let fit = o.fit(&problem, &theta0).unwrap();
+        assert_eq!((fit.iterations, fit.converged), (7, false), "{o:?}");
+        assert_monotone(&fit, start.objective);
+    }
+    // the relative rule: a change of Δ stops the run when Δ ≤ tol · max(1, |ℓ|), at the
+    // first update of gradient ascent
+    let step = 0.05;
+    let first: Vec<f64> = theta0.iter().zip(&start.gradient).map(|(t, g)| t + step * g).collect();
+    let delta = (problem.evaluate(&first).unwrap().objective - start.objective).abs();
+    assert!(delta > 0.0);
+    let scale = start.objective.abs();
+    for (tol, stops) in [(1.01 * delta / scale, true), (0.99 * delta / scale, false)] {
+        let ga = GradientAscent {
+            step,
+            stopping: stopping(2, 0.0, tol),
+        };
+        let fit = ga.fit(&problem, &theta0).unwrap();
+        assert_eq!(fit.iterations == 1, stops, "tolerance {tol}: {fit:?}");
+        assert_eq!(
+            fit.history[0].log_likelihood,
+            problem.evaluate(&first).unwrap().objective
+        );
+    }
+}
+
+#[test]
+fn exponentiated_gradient_multiplies_by_the_exponential_and_halves_after_a_rejection() {
+    let (mdp, phi) = (chain(), features());
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta0 = [1.0, 1.0];
+    let start = problem.evaluate(&theta0).unwrap();
+    // one small step: θ ⊙ exp(λ ∇ℓ), one evaluation more than at the start
+    let one = ExponentiatedGradient {
+        initial_step: 0.01,
+        min_step: 0.01,
+        stopping: stopping(1, 0.0, 0.0),
+    };
+    let fit = one.fit(&problem, &theta0).unwrap();
+    assert_eq!((fit.iterations, fit.evaluations), (1, 2));
+    assert!(fit.history[0].accepted);
+    for k in 0..2 {
+        let expected = theta0[k] * (0.01 * start.gradient[k]).exp();
+        assert!(
+            (fit.theta[k] - expected).abs() < 1e-15,
+            "{k}: {} against {expected}",
+            fit.theta[k]
+        );
+    }
+    // a huge first step overshoots: rejected, halved, until updates raise the objective
+    let big = ExponentiatedGradient {
+        initial_step: 64.0,
+        min_step: 1e-12,
+        stopping: stopping(40, 0.0, 0.0),
+    };
+    let fit = big.fit(&problem, &theta0).unwrap();
+    assert!(!fit.history[0].accepted, "{:?}", fit.history[0]);
+    assert!(fit.history.iter().any(|s| s.accepted));
+    assert_eq!(fit.history[0].step, 64.0);
+    for w in fit.history.windows(2) {
+        let expect = if w[0].accepted {
+            w[0].step * 2.0
+        } else {
+            w[0].step / 2.0
+        };
+        assert_eq!(w[1].step, expect);
+    }
+    assert_eq!(fit.evaluations, fit.iterations + 1);
+    assert_monotone(&fit, start.objective);
+}
+
+#[test]
+fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_gradient() {
+    let (mdp, phi) = (chain(), features());
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta0 = [-1.0, 0.0];
+    let start = problem.evaluate(&theta0).unwrap();
+    assert!(start.grad_norm > 1.0, "{}", start.grad_norm);
+    // one trial per line search: a rejected update reports the halved step
+    let lbfgs = Lbfgs {
+        memory: 3,
+        max_line_search: 1,
+        stopping: stopping(60, 1e-10, 0.0),
+    };
+    let fit = lbfgs.fit(&problem, &theta0).unwrap();
+    assert_eq!(fit.evaluations, fit.iterations + 1);
+    assert_monotone(&fit, start.objective);
+    let base = |norm: f64| (1.0 / norm).min(1.0);
+    let first = &fit.history[0];
+    let expect = base(start.grad_norm) * if first.accepted { 1.0 } else { 0.5 };
+    assert_eq!(first.step, expect);
+    // after a rejection the curvature pairs are dropped: the next step starts from the
+    // gradient again, with the first step's size
+    let mut restarts = 0;
+    for w in fit.history.windows(2) {
+        if !w[0].accepted {
+            restarts += 1;
+            let expect = base(w[0].grad_norm) * if w[1].accepted { 1.0 } else { 0.5 };
+            assert_eq!(w[1].step, expect, "{w:?}");
+        }
+    }
+    assert!(restarts > 0, "{:?}", fit.history);
+    assert!(fit.grad_norm < start.grad_norm / 10.0, "{fit:?}");
+}
+
+#[test]
+fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
+    let (mdp, phi) = (chain(), features());
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta = [0.7, -0.3];
+    for goal in [None, Some(StateId(2)), Some(StateId(1))] {
+        let pi = problem.soft_policy(&theta, goal).unwrap();
+        assert_eq!(pi.goal(), goal);
+        let values = problem.values(&theta, goal, 6).unwrap();
+        for (k, row) in values.iter().enumerate() {
+            let v = pi.values(k);
+            assert_eq!(v.len(), 3);
+            for (a, b) in v.iter().zip(row) {
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
+                    "goal {goal:?}, k {k}: {a} against {b}"
+                );
+            }
+        }
+        // V_6 of the start is not 0: the values are those of the rewards
+        assert!(pi.values(6)[0].abs() > 1e-3);
+    }
+}

@@ -292,5 +292,22 @@ fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
         }
         // V_6 of the start is not 0: the values are those of the rewards
         assert!(pi.values(6)[0].abs() > 1e-3);
+        // no sample starts where the episode has ended
+        if let Some(g) = goal {
+            let e = pi.sample(&mdp, g, &mut hirl_mdp::rng_stream(1, 0)).unwrap_err();
+            assert!(
+                matches!(e, MaxEntError::DemoStartsAtEnd { state, .. } if state == g),
+                "{e}"
+            );
+        }
     }
+    let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
+    let ending = DeterministicMdp::new(2, next, vec![0.0; 6], vec![false, false, true]).unwrap();
+    let pi = hirl_maxent::SoftPolicy::new(&ending, &phi, &theta, &MaxEntParams::new(6), None).unwrap();
+    let e = pi
+        .sample(&ending, StateId(2), &mut hirl_mdp::rng_stream(1, 0))
+        .unwrap_err();
+    assert!(matches!(e, MaxEntError::DemoStartsAtEnd { .. }), "{e}");
+    let d = pi.sample(&ending, StateId(0), &mut hirl_mdp::rng_stream(1, 0)).unwrap();
+    assert_eq!(d.states().first(), Some(&StateId(0)));
 }

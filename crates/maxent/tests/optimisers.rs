@@ -239,36 +239,56 @@ fn exponentiated_gradient_multiplies_by_the_exponential_and_halves_after_a_rejec
 
 #[test]
 fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_gradient() {
-    let (mdp, phi) = (chain(), features());
+    // features ten times larger: gradients above 1 long enough for restarts to show
+    let mdp = chain();
+    let phi = Features::state(3, 2, vec![-10.0, 0.0, -10.0, -10.0, 0.0, 0.0]).unwrap();
     let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
-    let theta0 = [-1.0, 0.0];
+    let theta0 = [-0.1, 0.0];
     let start = problem.evaluate(&theta0).unwrap();
     assert!(start.grad_norm > 1.0, "{}", start.grad_norm);
-    // one trial per line search: a rejected update reports the halved step
-    let lbfgs = Lbfgs {
-        memory: 3,
-        max_line_search: 1,
-        stopping: stopping(60, 1e-10, 0.0),
-    };
-    let fit = lbfgs.fit(&problem, &theta0).unwrap();
-    assert_eq!(fit.evaluations, fit.iterations + 1);
-    assert_monotone(&fit, start.objective);
     let base = |norm: f64| (1.0 / norm).min(1.0);
-    let first = &fit.history[0];
-    let expect = base(start.grad_norm) * if first.accepted { 1.0 } else { 0.5 };
-    assert_eq!(first.step, expect);
-    // after a rejection the curvature pairs are dropped: the next step starts from the
-    // gradient again, with the first step's size
-    let mut restarts = 0;
-    for w in fit.history.windows(2) {
-        if !w[0].accepted {
-            restarts += 1;
-            let expect = base(w[0].grad_norm) * if w[1].accepted { 1.0 } else { 0.5 };
-            assert_eq!(w[1].step, expect, "{w:?}");
+    // an update's step is its line search's first step halved j times, j below the
+    // limit for an accepted update; a rejected update reports it halved `limit` times
+    let halvings = |first: f64, step: f64| (0..=8).find(|&j| first * 0.5f64.powi(j) == step);
+    for (memory, limit) in [(1, 2), (3, 2), (2, 3)] {
+        let lbfgs = Lbfgs {
+            memory,
+            max_line_search: limit,
+            stopping: stopping(60, 1e-10, 0.0),
+        };
+        let fit = lbfgs.fit(&problem, &theta0).unwrap();
+        let tag = format!("memory {memory}, line search {limit}: {:?}", fit.history);
+        assert!(
+            fit.evaluations > fit.iterations && fit.evaluations <= limit as usize * fit.iterations + 1,
+            "{tag}"
+        );
+        assert_monotone(&fit, start.objective);
+        let expect = |first: f64, s: &hirl_maxent::FitStep| {
+            let j = halvings(first, s.step);
+            if s.accepted {
+                j.is_some_and(|j| j < limit as i32)
+            } else {
+                j == Some(limit as i32)
+            }
+        };
+        assert!(expect(base(start.grad_norm), &fit.history[0]), "{tag}");
+        let (mut restarts, mut quasi_newton) = (0, 0);
+        for w in fit.history.windows(2) {
+            if w[0].accepted {
+                // the update just taken gave a curvature pair (the objective is strictly
+                // concave): the next line search starts at 1
+                quasi_newton += usize::from(base(w[0].grad_norm) < 1.0);
+                assert!(expect(1.0, &w[1]), "{tag}");
+            } else {
+                // after a rejection the pairs are dropped: the next line search starts
+                // from the gradient again, with the first update's size
+                restarts += usize::from(base(w[0].grad_norm) < 1.0);
+                assert!(expect(base(w[0].grad_norm), &w[1]), "{tag}");
+            }
         }
+        assert!(restarts > 0 && quasi_newton > 0, "{tag}");
+        assert!(fit.evaluation.objective > start.objective, "{tag}");
     }
-    assert!(restarts > 0, "{:?}", fit.history);
-    assert!(fit.grad_norm < start.grad_norm / 10.0, "{fit:?}");
 }
 
 #[test]

@@ -259,7 +259,7 @@ fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_
         let fit = lbfgs.fit(&problem, &theta0).unwrap();
         let tag = format!("memory {memory}, line search {limit}: {:?}", fit.history);
         assert!(
-            fit.evaluations > fit.iterations && fit.evaluations <= limit as usize * fit.iterations + 1,
+            fit.evaluations > fit.iterations && fit.evaluations <= limit * fit.iterations + 1,
             "{tag}"
         );
         assert_monotone(&fit, start.objective);
@@ -312,6 +312,17 @@ fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
         }
         // V_6 of the start is not 0: the values are those of the rewards
         assert!(pi.values(6)[0].abs() > 1e-3);
+        // at its goal the policy is uniform over the actions; elsewhere it is not
+        if let Some(g) = goal {
+            for k in 1..=6 {
+                let row: Vec<f64> = (0..2)
+                    .map(|a| pi.steps_to_go(k).prob(g, hirl_mdp::ActionId::new(a)))
+                    .collect();
+                assert_eq!(row, vec![0.5, 0.5], "goal {g:?}, k {k}");
+            }
+        }
+        let s0 = pi.steps_to_go(6);
+        assert!((s0.prob(StateId(0), hirl_mdp::ActionId::new(0)) - 0.5).abs() > 1e-3);
         // no sample starts where the episode has ended
         if let Some(g) = goal {
             let e = pi.sample(&mdp, g, &mut hirl_mdp::rng_stream(1, 0)).unwrap_err();
@@ -321,6 +332,12 @@ fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
             );
         }
     }
+    // values of hundreds of nats: the policy is still a distribution, and stays where the
+    // rewards are
+    let rich = problem.soft_policy(&[-100.0, 0.0], None).unwrap();
+    assert!(rich.values(6)[0] > 500.0, "{}", rich.values(6)[0]);
+    let stay = rich.steps_to_go(6).prob(StateId(1), hirl_mdp::ActionId::new(0));
+    assert!(stay > 1.0 - 1e-9, "{stay}");
     let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
     let ending = DeterministicMdp::new(2, next, vec![0.0; 6], vec![false, false, true]).unwrap();
     let pi = hirl_maxent::SoftPolicy::new(&ending, &phi, &theta, &MaxEntParams::new(6), None).unwrap();

@@ -17,9 +17,12 @@ use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock};
 
 /// The Euclidean norm; where the plain sum of squares overflows (entries of 1e160) or
-/// underflows, it is taken again scaled by the largest entry.
+/// underflows, it is taken again scaled by the largest entry. NaN when an entry is.
 pub(crate) fn norm(x: &[f64]) -> f64 {
     let plain = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if plain.is_nan() {
+        return plain;
+    }
     if plain.is_finite() && (plain > 1e-150 || x.iter().all(|&v| v == 0.0)) {
         return plain;
     }
@@ -1103,5 +1106,34 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
         Ok((0..=k_max)
             .map(|k| (0..n).map(|s| back.value(k, s)).collect())
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::norm;
+
+    #[test]
+    fn the_norm_is_the_plain_one_unless_it_overflows_or_underflows() {
+        assert_eq!(norm(&[3.0, 4.0]), 5.0);
+        // bit for bit the plain sum of squares where it is representable (scaling by the
+        // largest entry would give 5.71839138219832)
+        let x = [-3.7, 3.5, 2.6];
+        assert_eq!(norm(&x), (3.7f64 * 3.7 + 3.5 * 3.5 + 2.6 * 2.6).sqrt());
+        assert_eq!(norm(&x), 5.718391382198319);
+        // squares that overflow or are subnormal: scaled
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * b;
+        assert!(close(norm(&[3e160, 4e160]), 5e160), "{}", norm(&[3e160, 4e160]));
+        assert!(close(norm(&[3e-160, 4e-160]), 5e-160), "{}", norm(&[3e-160, 4e-160]));
+        assert_eq!(norm(&[1e-200]), 1e-200);
+        assert_eq!(norm(&[-1e-200, 0.0]), 1e-200);
+        // zeros, nothing, infinities and NaN
+        assert_eq!(norm(&[0.0, -0.0]), 0.0);
+        assert_eq!(norm(&[]), 0.0);
+        assert_eq!(norm(&[f64::INFINITY, 1.0]), f64::INFINITY);
+        assert_eq!(norm(&[1.0, f64::NEG_INFINITY]), f64::INFINITY);
+        assert!(norm(&[f64::NAN, 1.0]).is_nan());
+        assert!(norm(&[f64::NAN]).is_nan());
+        assert!(norm(&[f64::INFINITY, f64::NAN]).is_nan());
     }
 }

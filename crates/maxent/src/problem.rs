@@ -155,12 +155,12 @@ struct FastPrepared {
 impl FastPrepared {
     fn ext(&self, g: &Graph, fixed: &[bool]) -> &ExtRewards {
         self.ext.get_or_init(|| {
-            let ln_w = self.ln_w.clone().unwrap_or_else(|| {
-                g.edge_mult
-                    .iter()
-                    .map(|&m| if m == 0.0 { f64::NEG_INFINITY } else { m.ln() })
-                    .collect()
-            });
+            // ln 0 = −∞ (padding); the kernel reads `ln w` only for weights too small for
+            // a double, which a multiplicity of 1 or more never is
+            let ln_w = self
+                .ln_w
+                .clone()
+                .unwrap_or_else(|| g.edge_mult.iter().map(|&m| m.ln()).collect());
             ExtRewards::new(g, fixed, &self.best, &self.w, ln_w)
         })
     }

@@ -624,6 +624,21 @@ fn every_bad_input_is_rejected_with_the_ids_at_fault() {
         &["position 2", "state 2 ends the episode"],
     );
     check_error(&m, &phi, &[path(&[0, 0, 0, 0, 1])], &p, &["4 transitions", "horizon 3"]);
+    // a done transition ends the episode in a state that is not terminal: 0 -> 1 is done
+    let mut b = FiniteMdp::builder(3, 1);
+    b.transition_done(0, 0, 1, 1.0, 0.0, true).transition(1, 0, 0, 1.0, 0.0);
+    b.transition(2, 0, 2, 1.0, 0.0);
+    let with_done = b.build().unwrap();
+    let phi2 = Features::state(3, 1, vec![-1.0, 0.0, 0.0]).unwrap();
+    check_error(
+        &with_done,
+        &phi2,
+        &[path(&[0, 1, 0])],
+        &p,
+        &["position 1", "state 1 ends the episode"],
+    );
+    // and it ends there only: not in another state
+    check_error(&with_done, &phi2, &[path(&[0, 2])], &p, &["from state 0 to state 2"]);
     check_error(
         &m,
         &phi,

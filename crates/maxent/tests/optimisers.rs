@@ -70,6 +70,10 @@ fn assert_monotone(fit: &Fit, start: f64) {
 fn every_optimiser_checks_its_parameters() {
     let (mdp, phi) = (chain(), features());
     let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let shown = format!("{problem:?}");
+    for part in ["MaxEntProblem", "n_states: 3", "n_features: 2", "demonstrations: 3"] {
+        assert!(shown.contains(part), "{shown}");
+    }
     let good = Stopping::default();
     let mut bad: Vec<(Optimizer, &str)> = Vec::new();
     for (stop, name) in [

@@ -352,3 +352,24 @@ fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
     let d = pi.sample(&ending, StateId(0), &mut hirl_mdp::rng_stream(1, 0)).unwrap();
     assert_eq!(d.states().first(), Some(&StateId(0)));
 }
+
+#[test]
+fn a_problem_says_what_it_holds_and_counts_discounted_visits() {
+    let (mdp, phi) = (chain(), features());
+    let gamma = 0.5;
+    let params = MaxEntParams {
+        discount: gamma,
+        ..MaxEntParams::new(6)
+    };
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &params).unwrap();
+    assert_eq!((problem.n_features(), problem.n_demonstrations()), (2, 3));
+    // padded to the common horizon
+    assert_eq!((0..3).map(|i| problem.horizon_of(i)).collect::<Vec<_>>(), vec![6, 6, 6]);
+    // the mean over the three paths of Σ_t γ^t [s_t = s]: 0 → 1 → 2 twice and
+    // 0 → 1 → 0 → 1 → 2 once
+    let v = problem.empirical_visitation();
+    let g2 = gamma * gamma;
+    assert!((v[0] - (3.0 + g2) / 3.0).abs() < 1e-15, "{v:?}");
+    assert!((v[1] - (3.0 * gamma + gamma * g2) / 3.0).abs() < 1e-15, "{v:?}");
+    assert!(v[2] > 0.0, "{v:?}");
+}

@@ -674,12 +674,12 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
                     }
                 }
                 // ln w_e: r(s,a) − r̄(s) for state-action rewards; for state rewards the log
-                // of the multiplicity, taken only when the extended kernel needs it
+                // of the multiplicity, taken only when the extended kernel needs it. An edge
+                // without an action is the sink's or padding (multiplicity 0, ln 0 = −∞).
                 let ln_w: Option<Vec<f64>> = sa.then(|| {
                     (0..g.n_nodes)
                         .flat_map(|s| g.edges(s).map(move |e| (s, e)))
                         .map(|(s, e)| match g.edge_slot[e] {
-                            _ if g.edge_mult[e] == 0.0 => f64::NEG_INFINITY,
                             NO_ACTION => g.edge_mult[e].ln(),
                             slot => slot_reward(s, slot as usize) - best[s],
                         })

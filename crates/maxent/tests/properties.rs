@@ -117,7 +117,8 @@ proptest! {
     fn the_gradient_is_the_derivative_of_the_objective(
         n in 1..=6usize, a in 1..=3usize, k in 1..=3usize, horizon in 1..=5usize,
         deterministic: bool, state_action: bool, rewarded: bool, pad: bool,
-        gamma in 0.5..=1.0f64, seed: u64, prior: bool,
+        // exactly 1 half the time: deterministic dynamics then run the fast kernel
+        gamma in prop_oneof![Just(1.0f64), 0.5..1.0f64], seed: u64, prior: bool,
     ) {
         let m = model(n, a, deterministic, seed);
         let phi = features(n, a, k, state_action, seed);

@@ -473,12 +473,15 @@ mod tests {
     use crate::paths::PathOptions;
     use hirl_scene::{ObjectKind, Zone};
 
-    fn h24_path() -> BranchPath {
+    /// H24 with the four cups on `shelf` and the person at the table: walk there, grasp,
+    /// walk back, release.
+    fn h24_path_from(shelf: Zone) -> BranchPath {
         let m = MacroAction::CupShelvesToTable;
-        let mut s = BranchState::new(ObjectKind::Cup, 0, 4, 0, Zone::Table, false).unwrap();
+        let (big, small) = if shelf == Zone::BigShelf { (4, 0) } else { (0, 4) };
+        let mut s = BranchState::new(ObjectKind::Cup, 0, big, small, Zone::Table, false).unwrap();
         let mut states = vec![s];
         for a in [
-            BranchAction::MoveTo(Zone::BigShelf),
+            BranchAction::MoveTo(shelf),
             BranchAction::Grasp,
             BranchAction::MoveTo(Zone::Table),
             BranchAction::Release,
@@ -487,6 +490,10 @@ mod tests {
             states.push(s);
         }
         BranchPath::new(m, &states, PathOptions::default()).unwrap()
+    }
+
+    fn h24_path() -> BranchPath {
+        h24_path_from(Zone::BigShelf)
     }
 
     #[test]
@@ -539,28 +546,11 @@ mod tests {
         assert!(matches!(learned.action(&plate), Err(BranchError::WrongKind { .. })));
     }
 
-    /// A second path of H24: the cup from the small shelf, with the person at the table.
-    fn h24_from_the_small_shelf() -> BranchPath {
-        let m = MacroAction::CupShelvesToTable;
-        let mut s = BranchState::new(ObjectKind::Cup, 0, 0, 4, Zone::Table, false).unwrap();
-        let mut states = vec![s];
-        for a in [
-            BranchAction::MoveTo(Zone::SmallShelf),
-            BranchAction::Grasp,
-            BranchAction::MoveTo(Zone::Table),
-            BranchAction::Release,
-        ] {
-            s = s.apply(m, a).unwrap();
-            states.push(s);
-        }
-        BranchPath::new(m, &states, PathOptions::default()).unwrap()
-    }
-
     #[test]
     fn a_fit_reports_what_the_optimiser_did() {
         let m = MacroAction::CupShelvesToTable;
         let set = FeatureSet::euclidean(&hirl_scene::Scene::lab()).unwrap();
-        let paths = [h24_path(), h24_from_the_small_shelf()];
+        let paths = [h24_path(), h24_path_from(Zone::SmallShelf)];
         let p = LearnParams::default();
         let learned = learn(m, &set, &paths, &p).unwrap();
         assert_eq!(learned.feature_set(), set.name());
@@ -632,7 +622,7 @@ mod tests {
         let learned = learn(
             m,
             &set,
-            &[h24_path(), h24_from_the_small_shelf()],
+            &[h24_path(), h24_path_from(Zone::SmallShelf)],
             &LearnParams::default(),
         )
         .unwrap();

@@ -1,6 +1,8 @@
 //! MaxEnt IRL: equivalences that pin the recursion down (path enumeration, the two
 //! kernels, goal conditioning, horizons, padding), determinism, and every input error.
 
+mod common;
+
 use hirl_maxent::grid::{Grid8, blob_features};
 use hirl_maxent::{
     Demonstration, ExponentiatedGradient, Features, FinalState, Kernel, Lengths, MaxEntError, MaxEntParams,
@@ -541,21 +543,8 @@ fn exponentiated_gradient_keeps_rewards_non_positive() {
     assert!(features.rewards(&fit.theta).unwrap().values().iter().all(|&r| r <= 0.0));
     assert!(fit.evaluation.log_likelihood > problem.evaluate(&theta0).unwrap().log_likelihood);
     // every accepted step raised the log-likelihood, every rejected one halved the step
-    let accepted: Vec<f64> = fit
-        .history
-        .iter()
-        .filter(|s| s.accepted)
-        .map(|s| s.log_likelihood)
-        .collect();
-    assert!(accepted.windows(2).all(|w| w[1] > w[0]));
-    for w in fit.history.windows(2) {
-        let expect = if w[0].accepted {
-            w[0].step * 2.0
-        } else {
-            w[0].step / 2.0
-        };
-        assert_eq!(w[1].step, expect);
-    }
+    common::assert_monotone(&fit, problem.evaluate(&theta0).unwrap().objective);
+    common::assert_doubles_and_halves(&fit);
     // the learned outputs: rewards per state and the policy of the learned weights
     let r = problem.rewards(&fit.theta).unwrap();
     assert!(

@@ -2,16 +2,24 @@
 //! stopping rule stops a run on its own, exponentiated gradient's updates and step rule,
 //! and L-BFGS's first step, restarts and line search.
 
+mod common;
+
+use common::{assert_doubles_and_halves, assert_monotone};
 use hirl_maxent::{
-    Demonstration, ExponentiatedGradient, Features, Fit, GradientAscent, Lbfgs, MaxEntError, MaxEntParams,
-    MaxEntProblem, Optimizer, Stopping,
+    Demonstration, ExponentiatedGradient, Features, GradientAscent, Lbfgs, MaxEntError, MaxEntParams, MaxEntProblem,
+    Optimizer, Stopping,
 };
 use hirl_mdp::{DeterministicMdp, StateId};
 
 /// Three states in a row, two actions (back to 0 or on), the last state absorbing.
 fn chain() -> DeterministicMdp {
+    chain_with_terminal([false; 3])
+}
+
+/// [`chain`] with the states marked `terminal`.
+fn chain_with_terminal(terminal: [bool; 3]) -> DeterministicMdp {
     let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
-    DeterministicMdp::new(2, next, vec![0.0; 6], vec![false; 3]).unwrap()
+    DeterministicMdp::new(2, next, vec![0.0; 6], terminal.to_vec()).unwrap()
 }
 
 /// One step-cost feature (−1 in the first two states) and one of the middle state alone.
@@ -49,21 +57,6 @@ fn optimisers(stop: Stopping) -> [Optimizer; 3] {
             ..Lbfgs::default()
         }),
     ]
-}
-
-/// Accepted updates raise the objective above the best so far; rejected ones do not.
-fn assert_monotone(fit: &Fit, start: f64) {
-    let mut best = start;
-    for s in &fit.history {
-        if s.accepted {
-            assert!(s.log_likelihood > best, "{s:?} after {best}");
-            best = s.log_likelihood;
-        } else {
-            // a trial that left the finite range is reported at −∞ (or its norm as NaN)
-            assert!(s.log_likelihood <= best, "{s:?} after {best}");
-        }
-    }
-    assert_eq!(fit.evaluation.objective, best);
 }
 
 #[test]
@@ -229,14 +222,7 @@ fn exponentiated_gradient_multiplies_by_the_exponential_and_halves_after_a_rejec
     assert!(!fit.history[0].accepted, "{:?}", fit.history[0]);
     assert!(fit.history.iter().any(|s| s.accepted));
     assert_eq!(fit.history[0].step, 64.0);
-    for w in fit.history.windows(2) {
-        let expect = if w[0].accepted {
-            w[0].step * 2.0
-        } else {
-            w[0].step / 2.0
-        };
-        assert_eq!(w[1].step, expect);
-    }
+    assert_doubles_and_halves(&fit);
     assert_eq!(fit.evaluations, fit.iterations + 1);
     assert_monotone(&fit, start.objective);
 }
@@ -316,19 +302,18 @@ fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
         }
         // V_6 of the start is not 0: the values are those of the rewards
         assert!(pi.values(6)[0].abs() > 1e-3);
-        // at its goal the policy is uniform over the actions; elsewhere it is not
+        // elsewhere than at a goal the policy is not uniform
+        let s0 = pi.steps_to_go(6);
+        assert!((s0.prob(StateId(0), hirl_mdp::ActionId::new(0)) - 0.5).abs() > 1e-3);
         if let Some(g) = goal {
+            // at its goal it is uniform over the actions
             for k in 1..=6 {
                 let row: Vec<f64> = (0..2)
                     .map(|a| pi.steps_to_go(k).prob(g, hirl_mdp::ActionId::new(a)))
                     .collect();
                 assert_eq!(row, vec![0.5, 0.5], "goal {g:?}, k {k}");
             }
-        }
-        let s0 = pi.steps_to_go(6);
-        assert!((s0.prob(StateId(0), hirl_mdp::ActionId::new(0)) - 0.5).abs() > 1e-3);
-        // no sample starts where the episode has ended
-        if let Some(g) = goal {
+            // and no sample starts where the episode has ended
             let e = pi.sample(&mdp, g, &mut hirl_mdp::rng_stream(1, 0)).unwrap_err();
             assert!(
                 matches!(e, MaxEntError::DemoStartsAtEnd { state, .. } if state == g),
@@ -342,8 +327,7 @@ fn a_soft_policy_keeps_its_goal_and_the_problem_s_values() {
     assert!(rich.values(6)[0] > 500.0, "{}", rich.values(6)[0]);
     let stay = rich.steps_to_go(6).prob(StateId(1), hirl_mdp::ActionId::new(0));
     assert!(stay > 1.0 - 1e-9, "{stay}");
-    let next = [0, 1, 0, 2, 2, 2].map(StateId).to_vec();
-    let ending = DeterministicMdp::new(2, next, vec![0.0; 6], vec![false, false, true]).unwrap();
+    let ending = chain_with_terminal([false, false, true]);
     let pi = hirl_maxent::SoftPolicy::new(&ending, &phi, &theta, &MaxEntParams::new(6), None).unwrap();
     let e = pi
         .sample(&ending, StateId(2), &mut hirl_mdp::rng_stream(1, 0))

@@ -212,77 +212,23 @@ fn learning_parameters_are_checked_and_named() {
         ..good.clone()
     };
     assert!(exact.check().is_ok());
+    // the default with one field changed
+    let with = |change: fn(&mut LearnParams)| {
+        let mut p = good.clone();
+        change(&mut p);
+        p
+    };
     let cases: [(LearnParams, &str); 10] = [
-        (
-            LearnParams {
-                horizon: 0,
-                ..good.clone()
-            },
-            "horizon",
-        ),
-        (
-            LearnParams {
-                initial_weight: 0.0,
-                ..good.clone()
-            },
-            "initial_weight",
-        ),
-        (
-            LearnParams {
-                initial_weight: f64::INFINITY,
-                ..good.clone()
-            },
-            "initial_weight",
-        ),
-        (
-            LearnParams {
-                initial_step: 0.0,
-                ..good.clone()
-            },
-            "initial_step",
-        ),
-        (
-            LearnParams {
-                initial_step: f64::INFINITY,
-                ..good.clone()
-            },
-            "initial_step",
-        ),
-        (
-            LearnParams {
-                gradient_tolerance: -1e-9,
-                ..good.clone()
-            },
-            "gradient_tolerance",
-        ),
-        (
-            LearnParams {
-                gradient_tolerance: f64::NAN,
-                ..good.clone()
-            },
-            "gradient_tolerance",
-        ),
-        (
-            LearnParams {
-                ll_tolerance: -1e-9,
-                ..good.clone()
-            },
-            "ll_tolerance",
-        ),
-        (
-            LearnParams {
-                ll_tolerance: f64::NAN,
-                ..good.clone()
-            },
-            "ll_tolerance",
-        ),
-        (
-            LearnParams {
-                initial_weight: -1.0,
-                ..good.clone()
-            },
-            "initial_weight",
-        ),
+        (with(|p| p.horizon = 0), "horizon"),
+        (with(|p| p.initial_weight = 0.0), "initial_weight"),
+        (with(|p| p.initial_weight = f64::INFINITY), "initial_weight"),
+        (with(|p| p.initial_step = 0.0), "initial_step"),
+        (with(|p| p.initial_step = f64::INFINITY), "initial_step"),
+        (with(|p| p.gradient_tolerance = -1e-9), "gradient_tolerance"),
+        (with(|p| p.gradient_tolerance = f64::NAN), "gradient_tolerance"),
+        (with(|p| p.ll_tolerance = -1e-9), "ll_tolerance"),
+        (with(|p| p.ll_tolerance = f64::NAN), "ll_tolerance"),
+        (with(|p| p.initial_weight = -1.0), "initial_weight"),
     ];
     let scene = Scene::from_ron(&coarse_lab()).unwrap();
     let terrain = Terrain::new(&scene);

@@ -522,6 +522,83 @@ fn expected_features_from_a_start_match_the_evaluation() {
 }
 
 #[test]
+fn the_queries_of_a_problem_scale_with_their_starts_and_refuse_what_is_out_of_range() {
+    // 6×5 grid, absorbing corner 29, terminal cell 5
+    let g = Grid8::new(6, 5)
+        .unwrap()
+        .with_absorbing(StateId(29))
+        .unwrap()
+        .with_terminal(StateId(5))
+        .unwrap();
+    let (features, _) = blob_features(6, 5, 2, &[3.0], 9).unwrap();
+    let goal = StateId(17);
+    let demo = Demonstration::new(g.shortest_path(StateId(0), goal).unwrap())
+        .unwrap()
+        .toward_last();
+    let params = MaxEntParams::new(8);
+    let problem = MaxEntProblem::new(&g, &features, &[demo], &params).unwrap();
+    let theta = vec![0.3; features.n_features()];
+    let from = |goal, horizon, starts: &[(StateId, f64)]| problem.expected_features_from(&theta, goal, horizon, starts);
+    // the expectation is linear in the start weights, and a goal changes it
+    let one = from(Some(goal), 8, &[(StateId(0), 1.0)]).unwrap();
+    let other = from(Some(goal), 8, &[(StateId(12), 1.0)]).unwrap();
+    let both = from(Some(goal), 8, &[(StateId(0), 2.0), (StateId(12), 0.5)]).unwrap();
+    for ((a, b), c) in one.iter().zip(&other).zip(&both) {
+        assert!((2.0 * a + 0.5 * b - c).abs() <= 1e-12 * (1.0 + c.abs()), "{a} {b} {c}");
+    }
+    assert_eq!(from(Some(goal), 8, &[]).unwrap(), vec![0.0; features.n_features()]);
+    let free = from(None, 8, &[(StateId(0), 1.0)]).unwrap();
+    assert_ne!(free, one);
+    // a shorter horizon counts fewer steps: with features of 1 in every state, exactly 3
+    let ones = Features::state(30, 1, vec![1.0; 30]).unwrap();
+    let to_corner = Demonstration::new(g.shortest_path(StateId(0), StateId(29)).unwrap()).unwrap();
+    let counting = MaxEntProblem::new(&g, &ones, &[to_corner], &params).unwrap();
+    let steps = counting
+        .expected_features_from(&[0.0], None, 3, &[(StateId(0), 1.0)])
+        .unwrap();
+    assert!((steps[0] - 3.0).abs() < 1e-12, "{steps:?}");
+    // what is out of range, at its first value
+    for h in [0, 9] {
+        let e = from(None, h, &[(StateId(0), 1.0)]).unwrap_err();
+        assert!(
+            matches!(e, MaxEntError::InvalidParameter { name: "horizon", .. }),
+            "{h}: {e}"
+        );
+    }
+    let e = from(Some(StateId(30)), 8, &[(StateId(0), 1.0)]).unwrap_err();
+    assert!(matches!(e, MaxEntError::GoalOutOfRange { goal: 30, .. }), "{e}");
+    let e = from(None, 8, &[(StateId(0), 1.0), (StateId(30), 1.0)]).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            MaxEntError::DemoStateOutOfRange {
+                position: 1,
+                state: 30,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    for (at, goal) in [(StateId(5), None), (StateId(17), Some(goal))] {
+        let e = from(goal, 8, &[(at, 1.0)]).unwrap_err();
+        assert!(
+            matches!(e, MaxEntError::DemoStartsAtEnd { state, .. } if state == at),
+            "{at:?}: {e}"
+        );
+    }
+    // the absorbing corner is no end: its walk stays there
+    assert!(from(None, 8, &[(StateId(29), 1.0)]).is_ok());
+    let e = from(None, 8, &[(StateId(0), -1.0)]).unwrap_err();
+    assert!(matches!(e, MaxEntError::InvalidParameter { .. }), "{e}");
+    // values: a goal out of range, and a k_max that does not fit in 32 bits
+    let e = problem.values(&theta, Some(StateId(30)), 4).unwrap_err();
+    assert!(matches!(e, MaxEntError::GoalOutOfRange { goal: 30, .. }), "{e}");
+    assert!(problem.values(&theta, Some(StateId(29)), 4).is_ok());
+    let e = problem.values(&theta, None, u32::MAX as usize + 1).unwrap_err();
+    assert!(matches!(e, MaxEntError::InvalidParameter { name: "k_max", .. }), "{e}");
+}
+
+#[test]
 fn exponentiated_gradient_keeps_rewards_non_positive() {
     let side = 8;
     let (features, _) = blob_features(side, side, 2, &[3.0], 4).unwrap();

@@ -544,6 +544,320 @@ mod tests {
         );
     }
 
+    /// 3 states, 3 actions: in 0 actions 0 (to 1 or 2) and 1 (stays); in 1 action 2
+    /// (to 2); 2 is terminal.
+    fn three_states() -> FiniteMdp {
+        let mut b = FiniteMdp::builder(3, 3);
+        b.transition(0, 0, 1, 0.5, 1.0)
+            .transition(0, 0, 2, 0.5, 0.0)
+            .transition(0, 1, 0, 1.0, -1.0)
+            .transition(1, 2, 2, 1.0, 2.0)
+            .terminal(2);
+        b.build().unwrap()
+    }
+
+    /// A generator whose every draw is `word`: `random::<f64>()` is then
+    /// `(word >> 11) · 2⁻⁵³`.
+    struct Fixed(u64);
+
+    impl rand::TryRng for Fixed {
+        type Error = std::convert::Infallible;
+        fn try_next_u32(&mut self) -> std::result::Result<u32, Self::Error> {
+            Ok((self.0 >> 32) as u32)
+        }
+        fn try_next_u64(&mut self) -> std::result::Result<u64, Self::Error> {
+            Ok(self.0)
+        }
+        fn try_fill_bytes(&mut self, dst: &mut [u8]) -> std::result::Result<(), Self::Error> {
+            for (d, b) in dst.iter_mut().zip(self.0.to_le_bytes().into_iter().cycle()) {
+                *d = b;
+            }
+            Ok(())
+        }
+    }
+
+    fn visits(p: &impl Policy, s: StateId) -> Vec<(ActionId, f64)> {
+        let mut out = Vec::new();
+        p.for_each_action(s, |a, q| out.push((a, q)));
+        out
+    }
+
+    #[test]
+    fn the_check_of_a_policy_names_its_first_fault() {
+        let m = three_states();
+        let det = |v: &[Option<u32>]| DeterministicPolicy::new(v.iter().map(|a| a.map(ActionId)).collect());
+        let table = |v: &[f64]| StochasticPolicy::from_table_unchecked(3, v.to_vec());
+        assert_eq!(
+            det(&[Some(0), Some(2)]).check(&m),
+            Err(MdpError::Length {
+                what: "policy",
+                expected: 3,
+                found: 2
+            })
+        );
+        det(&[Some(1), Some(2), None]).check(&m).unwrap();
+        // an action past the last, one the state does not have, one in a terminal state
+        for (actions, state, action) in [
+            ([Some(7), Some(2), None], 0, 7),
+            ([Some(2), Some(2), None], 0, 2),
+            ([Some(0), Some(0), None], 1, 0),
+            ([Some(0), Some(2), Some(1)], 2, 1),
+        ] {
+            assert_eq!(
+                det(&actions).check(&m),
+                Err(MdpError::UnavailableAction {
+                    state: StateId(state),
+                    action: ActionId(action)
+                }),
+                "{actions:?}"
+            );
+        }
+        assert_eq!(
+            det(&[Some(0), None, None]).check(&m),
+            Err(MdpError::MissingAction { state: StateId(1) })
+        );
+        // a probability above 1 is named before the sum, and the first fault of a row wins
+        assert_eq!(
+            table(&[1.5, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).check(&m),
+            Err(MdpError::PolicyProbability {
+                state: StateId(0),
+                action: ActionId(0),
+                prob: 1.5
+            })
+        );
+        assert_eq!(
+            table(&[0.0, 0.5, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).check(&m),
+            Err(MdpError::UnavailableAction {
+                state: StateId(0),
+                action: ActionId(2)
+            })
+        );
+        assert_eq!(
+            table(&[0.0, 0.0, 1.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).check(&m),
+            Err(MdpError::UnavailableAction {
+                state: StateId(0),
+                action: ActionId(2)
+            })
+        );
+        // sums within the tolerance pass, beyond it they do not
+        table(&[0.5, 0.5 + 0.5e-9, 0.0, 0.0, 0.0, 1.0 - 0.5e-9, 0.0, 0.0, 0.0])
+            .check(&m)
+            .unwrap();
+        let e = table(&[0.5, 0.5, 0.0, 0.0, 0.0, 1.0 - 2e-9, 0.0, 0.0, 0.0]).check(&m);
+        assert!(
+            matches!(e, Err(MdpError::PolicyRowSum { state: StateId(1), sum }) if sum == 1.0 - 2e-9),
+            "{e:?}"
+        );
+        let e = table(&[0.5, 0.5 + 2e-9, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).check(&m);
+        assert!(
+            matches!(e, Err(MdpError::PolicyRowSum { state: StateId(0), .. })),
+            "{e:?}"
+        );
+        // both kinds through AnyPolicy
+        let any: AnyPolicy = det(&[Some(0), None, None]).into();
+        assert_eq!(any.check(&m), Err(MdpError::MissingAction { state: StateId(1) }));
+        let any: AnyPolicy = table(&[0.5; 9]).into();
+        assert_eq!(any.n_states(), 3);
+        assert!(any.check(&m).is_err());
+    }
+
+    #[test]
+    fn a_stochastic_table_is_checked_entry_by_entry() {
+        let m = three_states();
+        let check = |v: &[f64]| StochasticPolicy::for_model(&m, v.to_vec());
+        assert_eq!(
+            check(&[0.5; 8]),
+            Err(MdpError::Length {
+                what: "policy table",
+                expected: 9,
+                found: 8
+            })
+        );
+        for bad in [-0.1, 1.1, f64::NAN] {
+            let e = check(&[bad, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap_err();
+            assert!(
+                matches!(e, MdpError::PolicyProbability { state: StateId(0), action: ActionId(0), prob }
+                    if prob.to_bits() == bad.to_bits()),
+                "{bad}: {e:?}"
+            );
+        }
+        // a zero on an unavailable action is fine, a positive one is not, nor is an
+        // action in a terminal state
+        let ok = check(&[0.25, 0.75, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
+        assert_eq!(ok.prob(StateId(0), ActionId(1)), 0.75);
+        assert_eq!(ok.row(StateId(1)), &[0.0, 0.0, 1.0]);
+        assert_eq!((ok.n_actions(), ok.n_states(), ok.table().len()), (3, 3, 9));
+        assert_eq!(
+            check(&[0.25, 0.75, 0.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0]),
+            Err(MdpError::UnavailableAction {
+                state: StateId(1),
+                action: ActionId(0)
+            })
+        );
+        assert_eq!(
+            check(&[0.25, 0.75, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1e-12]),
+            Err(MdpError::UnavailableAction {
+                state: StateId(2),
+                action: ActionId(2)
+            })
+        );
+        // rows sum to 1, within the tolerance
+        check(&[0.25, 0.75 + 0.5e-9, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
+        assert_eq!(
+            check(&[0.25, 0.5, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]),
+            Err(MdpError::PolicyRowSum {
+                state: StateId(0),
+                sum: 0.75
+            })
+        );
+        assert_eq!(
+            check(&[0.25, 0.75, 0.0, 0.0, 0.0, 1.0 + 2e-9, 0.0, 0.0, 0.0]),
+            Err(MdpError::PolicyProbability {
+                state: StateId(1),
+                action: ActionId(2),
+                prob: 1.0 + 2e-9
+            })
+        );
+        let e = check(&[0.25, 0.75, 0.0, 0.0, 0.0, 0.999_999_99, 0.0, 0.0, 0.0]).unwrap_err();
+        assert!(matches!(e, MdpError::PolicyRowSum { state: StateId(1), .. }), "{e:?}");
+    }
+
+    #[test]
+    fn the_uniform_policy_spreads_over_the_available_actions() {
+        let m = three_states();
+        let u = StochasticPolicy::uniform(&m);
+        assert_eq!(u.table(), &[0.5, 0.5, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+        u.check(&m).unwrap();
+        // for_each_action: positive entries only, in increasing action order
+        assert_eq!(visits(&u, StateId(0)), vec![(ActionId(0), 0.5), (ActionId(1), 0.5)]);
+        assert_eq!(visits(&u, StateId(2)), vec![]);
+        let d = DeterministicPolicy::new(vec![Some(ActionId(1)), Some(ActionId(2)), None]);
+        assert_eq!(visits(&d, StateId(1)), vec![(ActionId(2), 1.0)]);
+        assert_eq!(visits(&d, StateId(2)), vec![]);
+        assert_eq!((d.action(StateId(0)), d.actions().len()), (Some(ActionId(1)), 3));
+        let any: AnyPolicy = u.clone().into();
+        assert_eq!(visits(&any, StateId(0)), visits(&u, StateId(0)));
+        let any: AnyPolicy = d.clone().into();
+        assert_eq!(visits(&any, StateId(1)), visits(&d, StateId(1)));
+        assert_eq!(any.n_states(), 3);
+        assert_eq!(any.sample(StateId(0), &mut Fixed(0)), Some(ActionId(1)));
+        // a model without actions: no row is lost to a division by zero
+        let none = StochasticPolicy::from_table_unchecked(0, vec![]);
+        assert_eq!(none.n_states(), 0);
+    }
+
+    #[test]
+    fn a_draw_takes_the_action_whose_interval_holds_it() {
+        let m = three_states();
+        let pi = StochasticPolicy::for_model(&m, vec![0.25, 0.75, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
+        // u = 0, u = 0.25 exactly (the start of the second interval), u just below 1
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(0)), Some(ActionId(0)));
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(1 << 62)), Some(ActionId(1)));
+        assert_eq!(
+            pi.sample(StateId(0), &mut Fixed((1 << 62) - (1 << 11))),
+            Some(ActionId(0))
+        );
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(1)));
+        assert_eq!(pi.sample(StateId(2), &mut Fixed(0)), None);
+        let any: AnyPolicy = pi.into();
+        assert_eq!(any.sample(StateId(0), &mut Fixed(1 << 62)), Some(ActionId(1)));
+        // a row whose sum rounds below the draw ends at its last positive action
+        let short = StochasticPolicy::from_table_unchecked(4, vec![0.5, 0.0, 0.5 - 1e-12, 0.0]);
+        assert_eq!(short.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(2)));
+        let det = DeterministicPolicy::new(vec![Some(ActionId(1)), None]);
+        assert_eq!(det.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(1)));
+        assert_eq!(det.sample(StateId(1), &mut Fixed(0)), None);
+    }
+
+    #[test]
+    fn a_q_table_keeps_unavailable_actions_out() {
+        let m = three_states();
+        let mut q = QTable::new(&m, 2.5);
+        assert_eq!((q.n_states(), q.n_actions()), (3, 3));
+        assert_eq!(
+            q.to_rows(),
+            vec![
+                vec![Some(2.5), Some(2.5), None],
+                vec![None, None, Some(2.5)],
+                vec![None, None, None]
+            ]
+        );
+        assert_eq!(q.row(StateId(1)), &[f64::NEG_INFINITY, f64::NEG_INFINITY, 2.5]);
+        // ties go to the first action; the terminal state has value 0 and no action
+        assert_eq!(q.argmax(StateId(0)), Some(ActionId(0)));
+        q.set(StateId(0), ActionId(1), 3.0);
+        assert_eq!(q.argmax(StateId(0)), Some(ActionId(1)));
+        q.set(StateId(1), ActionId(2), -4.0);
+        assert_eq!(q.values(), vec![3.0, -4.0, 0.0]);
+        assert_eq!(q.max(StateId(2)), 0.0);
+        assert_eq!(q.greedy().actions(), &[Some(ActionId(1)), Some(ActionId(2)), None]);
+        let all_negative = QTable::from_raw(2, vec![-5.0, -3.0]);
+        assert_eq!(
+            (all_negative.max(StateId(0)), all_negative.argmax(StateId(0))),
+            (-3.0, Some(ActionId(1)))
+        );
+        // Boltzmann over the two available actions of state 0, none in the terminal state
+        let pi = q.boltzmann(2.0).unwrap();
+        let e = (-0.25f64).exp();
+        assert!((pi.prob(StateId(0), ActionId(1)) - 1.0 / (1.0 + e)).abs() < 1e-15);
+        assert!((pi.prob(StateId(0), ActionId(0)) - e / (1.0 + e)).abs() < 1e-15);
+        assert_eq!(pi.row(StateId(1)), &[0.0, 0.0, 1.0]);
+        assert_eq!(pi.row(StateId(2)), &[0.0, 0.0, 0.0]);
+        StochasticPolicy::for_model(&m, pi.table().to_vec()).unwrap();
+        for t in [f64::INFINITY, -1.0, f64::NAN] {
+            assert!(
+                matches!(
+                    q.boltzmann(t),
+                    Err(MdpError::InvalidParameter {
+                        name: "temperature",
+                        ..
+                    })
+                ),
+                "{t}"
+            );
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "set to")]
+    fn an_unavailable_action_value_cannot_be_set() {
+        QTable::new(&three_states(), 0.0).set(StateId(0), ActionId(2), 1.0);
+    }
+
+    #[test]
+    #[should_panic(expected = "set to NaN")]
+    fn a_value_that_is_not_finite_cannot_be_set() {
+        QTable::new(&three_states(), 0.0).set(StateId(0), ActionId(0), f64::NAN);
+    }
+
+    #[test]
+    fn q_values_and_the_greedy_policy_are_one_step_backups() {
+        let m = three_states();
+        let v = [10.0, 4.0, 100.0];
+        let q = q_values(&m, &v, 0.5);
+        // Q(0,0) = 0.5·1 + 0.5·0 + 0.5·(0.5·4 + 0.5·100); Q(0,1) = −1 + 0.5·10
+        assert_eq!(q.get(StateId(0), ActionId(0)), Some(0.5 + 0.5 * 52.0));
+        assert_eq!(q.get(StateId(0), ActionId(1)), Some(-1.0 + 5.0));
+        assert_eq!(q.get(StateId(1), ActionId(2)), Some(2.0 + 50.0));
+        assert_eq!(q.to_rows()[2], vec![None, None, None]);
+        assert_eq!(
+            greedy_policy(&m, &v, 0.5).actions(),
+            &[Some(ActionId(0)), Some(ActionId(2)), None]
+        );
+        // a value of 0 for the terminal state and a larger one at 0: action 1 wins
+        let v2 = [20.0, 4.0, 0.0];
+        assert_eq!(greedy_policy(&m, &v2, 0.5).action(StateId(0)), Some(ActionId(1)));
+        // equal backups: the first action
+        // Q(0,0) = 0.5 + 0.5·6 = 3.5 = −1 + 0.5·9 = Q(0,1)
+        let tie = [9.0, 6.0, 6.0];
+        let qt = q_values(&m, &tie, 0.5);
+        assert_eq!(qt.get(StateId(0), ActionId(0)), qt.get(StateId(0), ActionId(1)));
+        assert_eq!(greedy_policy(&m, &tie, 0.5).action(StateId(0)), Some(ActionId(0)));
+        let pi = boltzmann_policy(&m, &v, 0.5, 1.0).unwrap();
+        assert_eq!(pi, q.boltzmann(1.0).unwrap());
+        assert!(boltzmann_policy(&m, &v, 0.5, 0.0).is_err());
+    }
+
     #[test]
     fn stochastic_sampling_follows_probabilities() {
         let m = two_actions();

@@ -289,4 +289,134 @@ mod tests {
             }
         );
     }
+
+    #[test]
+    fn an_availability_mask_is_checked_and_hides_what_it_masks() {
+        let with = |next: &[u32], reward: &[f64], terminal: &[bool], available: &[bool]| {
+            DeterministicMdp::with_availability(
+                2,
+                next.iter().map(|&s| StateId(s)).collect(),
+                reward.to_vec(),
+                terminal.to_vec(),
+                available.to_vec(),
+            )
+        };
+        assert_eq!(with(&[], &[], &[], &[]), Err(MdpError::NoStates));
+        assert_eq!(
+            DeterministicMdp::new(0, vec![], vec![], vec![false]),
+            Err(MdpError::NoActions)
+        );
+        assert_eq!(
+            with(&[0; 4], &[0.0; 3], &[false; 2], &[true; 4]),
+            Err(MdpError::Length {
+                what: "reward table",
+                expected: 4,
+                found: 3
+            })
+        );
+        assert_eq!(
+            with(&[0; 4], &[0.0; 4], &[false; 2], &[true; 5]),
+            Err(MdpError::Length {
+                what: "availability mask",
+                expected: 4,
+                found: 5
+            })
+        );
+        // state 1 terminal with an action, state 0 with none
+        assert_eq!(
+            with(&[0; 4], &[0.0; 4], &[false, true], &[true, false, false, true]),
+            Err(MdpError::TerminalWithTransitions {
+                state: StateId(1),
+                action: ActionId(1)
+            })
+        );
+        assert_eq!(
+            with(&[0; 4], &[0.0; 4], &[false, false], &[true, false, false, false]),
+            Err(MdpError::StateWithoutAction { state: StateId(1) })
+        );
+        assert_eq!(
+            with(&[0, 1, 1, 0], &[0.0, f64::INFINITY, 0.0, 0.0], &[false; 2], &[true; 4]),
+            Err(MdpError::NonFiniteReward {
+                state: StateId(0),
+                action: ActionId(1),
+                next: StateId(1),
+                reward: f64::INFINITY
+            })
+        );
+        // masked entries may hold anything: they become a stay with reward −∞
+        let m = with(
+            &[1, 9, 0, 1],
+            &[-1.0, f64::NAN, 2.0, 0.0],
+            &[false, false],
+            &[true, false, true, false],
+        )
+        .unwrap();
+        check_model(&m).unwrap();
+        assert_eq!(m.next_table(), &[StateId(1), StateId(0), StateId(0), StateId(1)]);
+        assert_eq!(m.next_state(StateId(0), ActionId(1)), None);
+        assert_eq!(m.next_state(StateId(1), ActionId(0)), Some(StateId(0)));
+        assert_eq!(m.reward(StateId(0), ActionId(1)), f64::NEG_INFINITY);
+        assert_eq!(m.expected_reward(StateId(1), ActionId(0)), 2.0);
+        assert_eq!(m.transitions(StateId(0), ActionId(1)).count(), 0);
+        let t: Vec<Transition> = m.transitions(StateId(0), ActionId(0)).collect();
+        assert_eq!(
+            t,
+            vec![Transition {
+                next: StateId(1),
+                prob: 1.0,
+                reward: -1.0,
+                done: false
+            }]
+        );
+        // the maximum skips the masked action: V = (2, 1) gives −1 + 0.5 in state 0
+        assert_eq!(m.bellman_max(StateId(0), 0.5, &[2.0, 1.0]), -0.5);
+        assert_eq!(m.bellman_max(StateId(1), 0.5, &[2.0, 1.0]), 3.0);
+    }
+
+    #[test]
+    fn episodes_start_uniformly_in_the_live_states_unless_told_otherwise() {
+        let next = vec![StateId(1); 6];
+        let m = DeterministicMdp::new(2, next, vec![0.0; 6], vec![false, true, false]).unwrap();
+        assert_eq!(m.initial_distribution(), vec![(StateId(0), 0.5), (StateId(2), 0.5)]);
+        let m = m.with_initial(vec![(StateId(2), 0.25), (StateId(0), 0.75)]).unwrap();
+        assert_eq!(m.initial_distribution(), vec![(StateId(0), 0.75), (StateId(2), 0.25)]);
+        let again = |d: Vec<(StateId, f64)>| m.clone().with_initial(d);
+        assert_eq!(
+            again(vec![(StateId(1), 1.0)]),
+            Err(MdpError::InitialTerminal {
+                state: StateId(1),
+                prob: 1.0
+            })
+        );
+        assert_eq!(again(vec![(StateId(0), 0.5)]), Err(MdpError::InitialSum { sum: 0.5 }));
+        assert_eq!(
+            again(vec![(StateId(3), 1.0)]),
+            Err(MdpError::StateOutOfRange { state: 3, n_states: 3 })
+        );
+    }
+
+    #[test]
+    fn the_bellman_maximum_is_the_best_backup_in_every_lane() {
+        // 11 actions: two chunks of four and a rest of three; the best action is moved
+        // through every position
+        let n_actions = 11;
+        let values: Vec<f64> = (0..n_actions).map(|k| (k as f64 * 0.37).sin()).collect();
+        for best in 0..n_actions {
+            let next: Vec<StateId> = (0..n_actions * n_actions)
+                .map(|k| StateId::new((k * 7 + 3) % n_actions))
+                .collect();
+            let mut reward: Vec<f64> = (0..n_actions * n_actions).map(|k| -((k % 5) as f64)).collect();
+            let mut terminal = vec![false; n_actions];
+            terminal[n_actions - 1] = true;
+            reward[best] = 10.0;
+            let m = DeterministicMdp::new(n_actions, next, reward, terminal).unwrap();
+            let by_action = ActionId::all(n_actions)
+                .map(|a| m.backup(StateId(0), a, 0.9, &values))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let q = m.bellman_max(StateId(0), 0.9, &values);
+            assert_eq!(q, by_action, "best action {best}");
+            assert!(q >= 10.0 - 0.9, "best action {best}: {q}");
+            assert_eq!(m.bellman_max(StateId::new(n_actions - 1), 0.9, &values), 0.0);
+        }
+    }
 }

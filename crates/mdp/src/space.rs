@@ -366,4 +366,83 @@ mod tests {
         assert!(!p.refines(&q));
         assert!(Partition::discrete(5).unwrap().refines(&Partition::trivial(5).unwrap()));
     }
+
+    #[test]
+    fn a_state_set_counts_what_it_holds() {
+        let mut set = StateSet::empty(4);
+        assert_eq!((set.is_empty(), set.len(), set.n_states()), (true, 0, 4));
+        assert!(!set.remove(StateId(2)), "absent");
+        assert_eq!(set.len(), 0);
+        set.insert(StateId(2));
+        set.insert(StateId(0));
+        assert!(!set.is_empty());
+        assert_eq!(set.iter().collect::<Vec<_>>(), vec![StateId(0), StateId(2)]);
+        assert_eq!(set.mask(), &[true, false, true, false]);
+        assert_eq!(format!("{set:?}"), "{s0, s2}");
+        assert!(set.remove(StateId(0)) && set.len() == 1);
+        let full = StateSet::full(3);
+        assert_eq!((full.len(), full.is_empty()), (3, false));
+        assert_eq!(full.iter().count(), 3);
+        let masked = StateSet::from_mask(vec![false, true, true, false, true]);
+        assert_eq!((masked.len(), masked.n_states()), (3, 5));
+        assert_eq!(
+            masked,
+            StateSet::from_states(5, [StateId(4), StateId(1), StateId(2)]).unwrap()
+        );
+        assert!(StateSet::empty(0).is_empty());
+    }
+
+    #[test]
+    fn a_partition_numbers_its_blocks_by_their_smallest_state() {
+        // the labels sort 1 < 3 < 9, the smallest states 0 < 1 < 3
+        let p = Partition::from_labels(&[9, 3, 9, 1, 3]).unwrap();
+        let b = |v: &[u32]| v.iter().map(|&i| StateId(i)).collect::<Vec<_>>();
+        assert_eq!(p.blocks(), &[b(&[0, 2]), b(&[1, 4]), b(&[3])]);
+        assert_eq!(
+            p.labels(),
+            &[BlockId(0), BlockId(1), BlockId(0), BlockId(2), BlockId(1)]
+        );
+        assert_eq!((p.n_states(), p.n_blocks()), (5, 3));
+        assert_eq!(p.block_of(StateId(4)), BlockId(1));
+        assert_eq!(p.block(BlockId(2)), &[StateId(3)]);
+        assert_eq!(Partition::from_labels::<u8>(&[]), Err(MdpError::NoStates));
+        assert_eq!(Partition::trivial(0), Err(MdpError::NoStates));
+        assert_eq!(Partition::discrete(0), Err(MdpError::NoStates));
+        assert_eq!(Partition::trivial(3).unwrap().n_blocks(), 1);
+        assert_eq!(Partition::discrete(3).unwrap().n_blocks(), 3);
+        assert_eq!(Partition::from_blocks(0, &[]), Err(MdpError::NoStates));
+        assert_eq!(
+            Partition::from_blocks(2, &[b(&[0]), b(&[1, 2])]),
+            Err(MdpError::StateOutOfRange { state: 2, n_states: 2 })
+        );
+        // the same partition from blocks in any order and from labels
+        assert_eq!(
+            Partition::from_blocks(5, &[b(&[3]), b(&[4, 1]), b(&[2, 0])]).unwrap(),
+            p
+        );
+    }
+
+    #[test]
+    fn refinement_needs_the_same_states_and_every_block_inside_one() {
+        let fine = Partition::from_labels(&[0, 0, 1, 2]).unwrap();
+        let coarse = Partition::from_labels(&[0, 0, 1, 1]).unwrap();
+        let across = Partition::from_labels(&[0, 1, 1, 1]).unwrap();
+        assert!(fine.refines(&coarse) && fine.refines(&fine));
+        assert!(!coarse.refines(&fine));
+        // the block {0, 1} of `fine` is split by `across`, and {1, 2} below by `coarse`
+        assert!(!fine.refines(&across));
+        assert!(!Partition::from_labels(&[0, 1, 1, 2]).unwrap().refines(&coarse));
+        assert!(!fine.refines(&Partition::discrete(5).unwrap()));
+        assert!(!Partition::discrete(3).unwrap().refines(&Partition::trivial(4).unwrap()));
+        let both = coarse.intersect(&across);
+        assert_eq!(both.labels(), &[BlockId(0), BlockId(1), BlockId(2), BlockId(2)]);
+    }
+
+    #[test]
+    #[should_panic(expected = "partitions of different state spaces")]
+    fn partitions_of_different_spaces_do_not_intersect() {
+        let _ = Partition::trivial(2)
+            .unwrap()
+            .intersect(&Partition::trivial(3).unwrap());
+    }
 }

@@ -206,3 +206,207 @@ pub(crate) fn check_initial(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A computed model taken at its word: rows as given, nothing checked, so that
+    /// [`check_model`] and the default methods can be tried on anything.
+    struct Raw {
+        n_actions: usize,
+        terminal: Vec<bool>,
+        /// `rows[s][a]`: `None` where unavailable.
+        rows: Vec<Vec<Option<Vec<Transition>>>>,
+        initial: Vec<(StateId, f64)>,
+    }
+
+    impl Mdp for Raw {
+        fn n_states(&self) -> usize {
+            self.rows.len()
+        }
+        fn n_actions(&self) -> usize {
+            self.n_actions
+        }
+        fn is_terminal(&self, s: StateId) -> bool {
+            self.terminal[s.index()]
+        }
+        fn is_available(&self, s: StateId, a: ActionId) -> bool {
+            self.rows[s.index()][a.index()].is_some()
+        }
+        fn transitions(&self, s: StateId, a: ActionId) -> impl Iterator<Item = Transition> + '_ {
+            self.rows[s.index()][a.index()].iter().flatten().copied()
+        }
+        fn initial_distribution(&self) -> Vec<(StateId, f64)> {
+            self.initial.clone()
+        }
+    }
+
+    fn t(next: u32, prob: f64, reward: f64, done: bool) -> Transition {
+        Transition {
+            next: StateId(next),
+            prob,
+            reward,
+            done,
+        }
+    }
+
+    /// 3 states, 2 actions. State 0: action 0 to 1 (0.25, reward 4) or done in 2 (0.75,
+    /// reward −2), action 1 unavailable. State 1: action 0 stays (reward −1), action 1 to
+    /// 2 (reward 3). State 2 is terminal.
+    fn raw() -> Raw {
+        Raw {
+            n_actions: 2,
+            terminal: vec![false, false, true],
+            rows: vec![
+                vec![Some(vec![t(1, 0.25, 4.0, false), t(2, 0.75, -2.0, true)]), None],
+                vec![Some(vec![t(1, 1.0, -1.0, false)]), Some(vec![t(2, 1.0, 3.0, false)])],
+                vec![None, None],
+            ],
+            initial: vec![(StateId(0), 1.0)],
+        }
+    }
+
+    #[test]
+    fn the_default_backups_weigh_rewards_and_skip_what_is_done() {
+        let m = raw();
+        check_model(&m).unwrap();
+        let v = [10.0, 20.0, 1000.0];
+        assert_eq!(m.expected_reward(StateId(0), ActionId(0)), 1.0 - 1.5);
+        // the done outcome adds its reward and no value
+        assert_eq!(m.backup(StateId(0), ActionId(0), 0.5, &v), -0.5 + 0.5 * 0.25 * 20.0);
+        assert_eq!(m.backup(StateId(1), ActionId(1), 0.5, &v), 3.0 + 500.0);
+        assert_eq!(m.bellman_max(StateId(1), 0.5, &v), 503.0);
+        assert_eq!(m.bellman_max(StateId(1), 0.0, &v), 3.0);
+        assert_eq!(m.bellman_max(StateId(0), 0.5, &v), 2.0);
+        assert_eq!(m.bellman_max(StateId(2), 0.5, &v), 0.0);
+        assert_eq!(m.actions(StateId(0)).collect::<Vec<_>>(), vec![ActionId(0)]);
+        assert_eq!(
+            m.actions(StateId(1)).collect::<Vec<_>>(),
+            vec![ActionId(0), ActionId(1)]
+        );
+        assert_eq!(m.actions(StateId(2)).count(), 0);
+        // every action below −∞: the maximum is the largest of them
+        let mut low = raw();
+        low.rows[1] = vec![Some(vec![t(1, 1.0, -7.0, true)]), Some(vec![t(2, 1.0, -9.0, false)])];
+        assert_eq!(low.bellman_max(StateId(1), 0.9, &[0.0; 3]), -7.0);
+        // an unavailable action does not count, though its empty backup, 0, would win
+        low.rows[1][0] = None;
+        assert_eq!(low.bellman_max(StateId(1), 0.9, &[0.0; 3]), -9.0);
+    }
+
+    #[test]
+    fn a_model_check_names_the_state_action_and_value_at_fault() {
+        let with = |f: &dyn Fn(&mut Raw)| {
+            let mut m = raw();
+            f(&mut m);
+            check_model(&m)
+        };
+        assert_eq!(
+            with(&|m| {
+                m.rows.clear();
+                m.terminal.clear();
+            }),
+            Err(MdpError::NoStates)
+        );
+        assert_eq!(with(&|m| m.n_actions = 0), Err(MdpError::NoActions));
+        assert_eq!(
+            with(&|m| m.rows[2][1] = Some(vec![t(2, 1.0, 0.0, false)])),
+            Err(MdpError::TerminalWithTransitions {
+                state: StateId(2),
+                action: ActionId(1)
+            })
+        );
+        assert_eq!(
+            with(&|m| m.rows[1][1] = Some(vec![t(3, 1.0, 0.0, false)])),
+            Err(MdpError::NextStateOutOfRange {
+                state: StateId(1),
+                action: ActionId(1),
+                next: 3,
+                n_states: 3
+            })
+        );
+        for prob in [-0.25, 1.25, f64::NAN] {
+            let e = with(&|m| m.rows[1][1] = Some(vec![t(2, prob, 0.0, false)])).unwrap_err();
+            assert!(
+                matches!(e, MdpError::InvalidProbability { state: StateId(1), action: ActionId(1), next: StateId(2), prob: p }
+                    if p.to_bits() == prob.to_bits()),
+                "{prob}: {e:?}"
+            );
+        }
+        for reward in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            let e = with(&|m| m.rows[1][0] = Some(vec![t(1, 1.0, reward, false)])).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    MdpError::NonFiniteReward {
+                        state: StateId(1),
+                        action: ActionId(0),
+                        ..
+                    }
+                ),
+                "{reward}: {e:?}"
+            );
+        }
+        // rows sum to one within the tolerance
+        let split = |p: f64| Some(vec![t(1, 0.5, 0.0, false), t(2, p, 0.0, false)]);
+        assert_eq!(with(&|m| m.rows[1][1] = split(0.5 + 0.5e-9)), Ok(()));
+        assert_eq!(with(&|m| m.rows[1][1] = split(0.5 - 0.5e-9)), Ok(()));
+        for p in [0.25, 0.5 + 2e-9, 0.5 - 2e-9] {
+            assert_eq!(
+                with(&|m| m.rows[1][1] = split(p)),
+                Err(MdpError::RowSum {
+                    state: StateId(1),
+                    action: ActionId(1),
+                    sum: 0.5 + p
+                }),
+                "{p}"
+            );
+        }
+        assert_eq!(
+            with(&|m| m.rows[1][1] = Some(vec![])),
+            Err(MdpError::RowSum {
+                state: StateId(1),
+                action: ActionId(1),
+                sum: 0.0
+            })
+        );
+        assert_eq!(
+            with(&|m| m.rows[1] = vec![None, None]),
+            Err(MdpError::StateWithoutAction { state: StateId(1) })
+        );
+        // a terminal state without actions is fine; the initial distribution is checked
+        assert_eq!(
+            with(&|m| m.initial = vec![(StateId(5), 1.0)]),
+            Err(MdpError::StateOutOfRange { state: 5, n_states: 3 })
+        );
+        assert_eq!(
+            with(&|m| m.initial = vec![(StateId(0), 1.5)]),
+            Err(MdpError::InitialProbability {
+                state: StateId(0),
+                prob: 1.5
+            })
+        );
+        assert_eq!(
+            with(&|m| m.initial = vec![(StateId(0), 0.5), (StateId(2), 0.5)]),
+            Err(MdpError::InitialTerminal {
+                state: StateId(2),
+                prob: 0.5
+            })
+        );
+        // a terminal state of probability 0 may be listed
+        assert_eq!(
+            with(&|m| m.initial = vec![(StateId(0), 1.0), (StateId(2), 0.0)]),
+            Ok(())
+        );
+        assert_eq!(
+            with(&|m| m.initial = vec![(StateId(0), 0.5), (StateId(1), 0.25)]),
+            Err(MdpError::InitialSum { sum: 0.75 })
+        );
+        assert_eq!(
+            with(&|m| m.initial = vec![(StateId(0), 0.5), (StateId(1), 0.5 + 0.5e-9)]),
+            Ok(())
+        );
+        assert_eq!(with(&|m| m.initial = vec![]), Err(MdpError::InitialSum { sum: 0.0 }));
+    }
+}

@@ -210,46 +210,7 @@ pub(crate) fn check_initial(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A computed model taken at its word: rows as given, nothing checked, so that
-    /// [`check_model`] and the default methods can be tried on anything.
-    struct Raw {
-        n_actions: usize,
-        terminal: Vec<bool>,
-        /// `rows[s][a]`: `None` where unavailable.
-        rows: Vec<Vec<Option<Vec<Transition>>>>,
-        initial: Vec<(StateId, f64)>,
-    }
-
-    impl Mdp for Raw {
-        fn n_states(&self) -> usize {
-            self.rows.len()
-        }
-        fn n_actions(&self) -> usize {
-            self.n_actions
-        }
-        fn is_terminal(&self, s: StateId) -> bool {
-            self.terminal[s.index()]
-        }
-        fn is_available(&self, s: StateId, a: ActionId) -> bool {
-            self.rows[s.index()][a.index()].is_some()
-        }
-        fn transitions(&self, s: StateId, a: ActionId) -> impl Iterator<Item = Transition> + '_ {
-            self.rows[s.index()][a.index()].iter().flatten().copied()
-        }
-        fn initial_distribution(&self) -> Vec<(StateId, f64)> {
-            self.initial.clone()
-        }
-    }
-
-    fn t(next: u32, prob: f64, reward: f64, done: bool) -> Transition {
-        Transition {
-            next: StateId(next),
-            prob,
-            reward,
-            done,
-        }
-    }
+    use crate::test_models::{Raw, t};
 
     /// 3 states, 2 actions. State 0: action 0 to 1 (0.25, reward 4) or done in 2 (0.75,
     /// reward −2), action 1 unavailable. State 1: action 0 stays (reward −1), action 1 to

@@ -483,6 +483,7 @@ pub fn boltzmann_policy<M: Mdp + ?Sized>(
 mod tests {
     use super::*;
     use crate::FiniteMdp;
+    use crate::test_models::Fixed;
     use rand::SeedableRng;
 
     fn two_actions() -> FiniteMdp {
@@ -554,26 +555,6 @@ mod tests {
             .transition(1, 2, 2, 1.0, 2.0)
             .terminal(2);
         b.build().unwrap()
-    }
-
-    /// A generator whose every draw is `word`: `random::<f64>()` is then
-    /// `(word >> 11) · 2⁻⁵³`.
-    struct Fixed(u64);
-
-    impl rand::TryRng for Fixed {
-        type Error = std::convert::Infallible;
-        fn try_next_u32(&mut self) -> std::result::Result<u32, Self::Error> {
-            Ok((self.0 >> 32) as u32)
-        }
-        fn try_next_u64(&mut self) -> std::result::Result<u64, Self::Error> {
-            Ok(self.0)
-        }
-        fn try_fill_bytes(&mut self, dst: &mut [u8]) -> std::result::Result<(), Self::Error> {
-            for (d, b) in dst.iter_mut().zip(self.0.to_le_bytes().into_iter().cycle()) {
-                *d = b;
-            }
-            Ok(())
-        }
     }
 
     fn visits(p: &impl Policy, s: StateId) -> Vec<(ActionId, f64)> {

@@ -115,3 +115,130 @@ pub mod strategies {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ActionId, Mdp, StateId};
+
+    /// Over all available `(s, a)` of `m`: the rows.
+    fn rows(m: &FiniteMdp) -> Vec<&[crate::Transition]> {
+        StateId::all(m.n_states())
+            .flat_map(|s| m.actions(s).map(move |a| m.row(s, a)))
+            .collect()
+    }
+
+    #[test]
+    fn the_shape_s_extremes_are_met_exactly() {
+        let base = RandomMdp::new(40, 3);
+        let all_terminal = random_mdp(
+            &RandomMdp {
+                terminal_prob: 1.0,
+                ..base.clone()
+            },
+            1,
+        );
+        assert_eq!(all_terminal.terminal_states().count(), 39, "one state is kept live");
+        let only_first = random_mdp(
+            &RandomMdp {
+                unavailable_prob: 1.0,
+                terminal_prob: 0.0,
+                ..base.clone()
+            },
+            2,
+        );
+        for s in StateId::all(40) {
+            assert_eq!(only_first.actions(s).collect::<Vec<_>>(), vec![ActionId(0)]);
+        }
+        let every = random_mdp(
+            &RandomMdp {
+                unavailable_prob: 0.0,
+                terminal_prob: 0.0,
+                done_prob: 1.0,
+                reward_scale: 0.0,
+                max_branching: 1,
+                ..base.clone()
+            },
+            3,
+        );
+        assert_eq!(every.n_transitions(), 40 * 3);
+        for row in rows(&every) {
+            assert_eq!(row.len(), 1);
+            assert_eq!((row[0].prob, row[0].reward, row[0].done), (1.0, 0.0, true));
+        }
+        // more outcomes asked for than there are states: at most every state, once
+        let wide = random_mdp(
+            &RandomMdp {
+                max_branching: 9,
+                done_prob: 0.0,
+                ..RandomMdp::new(3, 2)
+            },
+            4,
+        );
+        for row in rows(&wide) {
+            assert!(row.len() <= 3 && !row.iter().any(|t| t.done));
+            let mut next: Vec<StateId> = row.iter().map(|t| t.next).collect();
+            next.dedup();
+            assert_eq!(next.len(), row.len());
+        }
+        assert!(rows(&wide).iter().any(|r| r.len() == 3));
+    }
+
+    #[test]
+    fn the_shape_s_probabilities_are_its_frequencies() {
+        let shape = RandomMdp {
+            reward_scale: 2.0,
+            max_branching: 4,
+            ..RandomMdp::new(3000, 4)
+        };
+        let m = random_mdp(&shape, 5);
+        let terminal = m.terminal_states().count() as f64 / 3000.0;
+        assert!((terminal - 0.1).abs() < 0.02, "{terminal}");
+        let live: Vec<StateId> = StateId::all(3000).filter(|&s| !m.is_terminal(s)).collect();
+        let m = &m;
+        let later = live
+            .iter()
+            .flat_map(|&s| (1..4).map(move |a| m.is_available(s, ActionId(a))))
+            .collect::<Vec<_>>();
+        let unavailable = later.iter().filter(|a| !**a).count() as f64 / later.len() as f64;
+        assert!((unavailable - 0.2).abs() < 0.02, "{unavailable}");
+        assert!(live.iter().all(|&s| m.is_available(s, ActionId(0))));
+        let all: Vec<&crate::Transition> = rows(m).into_iter().flatten().collect();
+        let done = all.iter().filter(|t| t.done).count() as f64 / all.len() as f64;
+        assert!((done - 0.05).abs() < 0.01, "{done}");
+        // rewards fill [−2, 2]; outcomes 1 to 4, each count about equally often
+        assert!(all.iter().all(|t| t.reward.abs() <= 2.0));
+        assert!(all.iter().any(|t| t.reward > 1.9) && all.iter().any(|t| t.reward < -1.9));
+        let mean = all.iter().map(|t| t.reward).sum::<f64>() / all.len() as f64;
+        assert!(mean.abs() < 0.05, "{mean}");
+        let mut sizes = [0usize; 5];
+        for row in rows(m) {
+            sizes[row.len()] += 1;
+        }
+        let n_rows = rows(m).len() as f64;
+        for (k, &c) in sizes.iter().enumerate().skip(1) {
+            assert!((c as f64 / n_rows - 0.25).abs() < 0.02, "{k} outcomes: {c} of {n_rows}");
+        }
+        // weights of at least 0.05 against at most 1.05: no outcome is negligible
+        for row in rows(m) {
+            let least = row.iter().map(|t| t.prob).fold(1.0, f64::min);
+            assert!(
+                least >= 0.05 / (0.05 + 1.05 * (row.len() - 1) as f64) - 1e-12,
+                "{row:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_seed_fixes_the_model() {
+        let shape = RandomMdp::new(30, 3);
+        assert_eq!(random_mdp(&shape, 8), random_mdp(&shape, 8));
+        assert_ne!(random_mdp(&shape, 8), random_mdp(&shape, 9));
+    }
+
+    #[test]
+    #[should_panic(expected = "empty random MDP shape")]
+    fn an_empty_shape_is_a_programming_error() {
+        random_mdp(&RandomMdp::new(0, 2), 0);
+    }
+}

@@ -158,7 +158,8 @@ pub fn sample_trajectory<M: Mdp + ?Sized, P: Policy>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{DeterministicPolicy, FiniteMdp};
+    use crate::test_models::{Fixed, Raw, chain, t};
+    use crate::{DeterministicMdp, DeterministicPolicy, FiniteMdp};
 
     #[test]
     fn same_seed_same_trajectory_other_seed_differs() {
@@ -196,5 +197,152 @@ mod tests {
             .filter(|_| step(&m, StateId(0), ActionId(0), &mut rng).unwrap().next == StateId(1))
             .count();
         assert!((ones as f64 / n as f64 - 0.7).abs() < 0.02);
+    }
+
+    /// `Fixed` words whose draws are 0, exactly 0.25, the largest double below 0.25, and
+    /// the largest double below 1.
+    const ZERO: u64 = 0;
+    const QUARTER: u64 = 1 << 62;
+    const BELOW_QUARTER: u64 = (1 << 62) - (1 << 11);
+    const BELOW_ONE: u64 = u64::MAX;
+
+    #[test]
+    fn a_step_takes_the_outcome_whose_interval_holds_the_draw() {
+        // state 0, action 0: to 1 with 0.25 (reward 1), to 2 with 0.75 (reward 2, done);
+        // action 1: to 3, a terminal state; state 1 stays
+        let mut b = FiniteMdp::builder(4, 2);
+        b.transition(0, 0, 1, 0.25, 1.0)
+            .transition_done(0, 0, 2, 0.75, 2.0, true)
+            .transition(0, 1, 3, 1.0, -1.0)
+            .transition(1, 0, 1, 1.0, 0.0)
+            .transition(2, 0, 2, 1.0, 0.0)
+            .terminal(3);
+        let m = b.build().unwrap();
+        let go = |a: u32, word: u64| step(&m, StateId(0), ActionId(a), &mut Fixed(word)).unwrap();
+        assert_eq!(
+            go(0, ZERO),
+            Step {
+                next: StateId(1),
+                reward: 1.0,
+                done: false
+            }
+        );
+        assert_eq!(go(0, BELOW_QUARTER).next, StateId(1));
+        assert_eq!(
+            go(0, QUARTER),
+            Step {
+                next: StateId(2),
+                reward: 2.0,
+                done: true
+            }
+        );
+        assert_eq!(go(0, BELOW_ONE).next, StateId(2));
+        // reaching a terminal state ends the episode too
+        assert_eq!(
+            go(1, ZERO),
+            Step {
+                next: StateId(3),
+                reward: -1.0,
+                done: true
+            }
+        );
+        assert_eq!(
+            step(&m, StateId(1), ActionId(1), &mut Fixed(ZERO)),
+            Err(MdpError::UnavailableAction {
+                state: StateId(1),
+                action: ActionId(1)
+            })
+        );
+    }
+
+    #[test]
+    fn outcomes_of_probability_zero_are_never_taken() {
+        // a computed model may list outcomes of probability 0, first and last; a sum just
+        // below one ends at the last positive outcome
+        let m = Raw {
+            n_actions: 1,
+            terminal: vec![false; 3],
+            rows: vec![
+                vec![Some(vec![
+                    t(0, 0.0, 9.0, false),
+                    t(1, 0.25, 1.0, false),
+                    t(2, 0.75 - 1e-12, 2.0, false),
+                    t(0, 0.0, 9.0, false),
+                ])],
+                vec![Some(vec![t(0, 0.0, 9.0, false)])],
+                vec![Some(vec![t(2, 1.0, 0.0, false)])],
+            ],
+            initial: vec![(StateId(2), 1.0)],
+        };
+        let go = |s: u32, word: u64| step(&m, StateId(s), ActionId(0), &mut Fixed(word)).map(|st| st.next);
+        assert_eq!(go(0, ZERO), Ok(StateId(1)));
+        assert_eq!(go(0, QUARTER), Ok(StateId(2)));
+        assert_eq!(go(0, BELOW_ONE), Ok(StateId(2)));
+        // nothing positive to take: as unavailable
+        assert_eq!(
+            go(1, ZERO),
+            Err(MdpError::UnavailableAction {
+                state: StateId(1),
+                action: ActionId(0)
+            })
+        );
+        let d = DeterministicMdp::new(1, vec![StateId(1), StateId(1)], vec![3.0, 0.0], vec![false, true]).unwrap();
+        assert_eq!(
+            step(&d, StateId(0), ActionId(0), &mut Fixed(BELOW_ONE)).unwrap().next,
+            StateId(1)
+        );
+        let dist = [(StateId(4), 0.0), (StateId(2), 0.25), (StateId(5), 0.75 - 1e-12)];
+        assert_eq!(sample_from(&dist, &mut Fixed(ZERO)), StateId(2));
+        assert_eq!(sample_from(&dist, &mut Fixed(BELOW_QUARTER)), StateId(2));
+        assert_eq!(sample_from(&dist, &mut Fixed(QUARTER)), StateId(5));
+        assert_eq!(sample_from(&dist, &mut Fixed(BELOW_ONE)), StateId(5));
+        assert_eq!(sample_from(&[(StateId(7), 1.0)], &mut Fixed(BELOW_ONE)), StateId(7));
+    }
+
+    #[test]
+    #[should_panic(expected = "empty distribution")]
+    fn an_empty_distribution_has_nothing_to_draw() {
+        sample_from(&[], &mut Fixed(ZERO));
+    }
+
+    #[test]
+    fn a_trajectory_records_every_step_and_how_it_ended() {
+        let (m, right) = chain(4, -2.0);
+        let t = sample_trajectory(&m, &right, StateId(0), 10, &mut Fixed(ZERO)).unwrap();
+        assert_eq!(t.states, (0..4).map(StateId).collect::<Vec<_>>());
+        assert_eq!(t.actions, vec![ActionId(0); 3]);
+        assert_eq!(t.rewards, vec![-2.0; 3]);
+        assert_eq!(
+            (t.len(), t.is_empty(), t.termination),
+            (3, false, Termination::Terminated)
+        );
+        assert_eq!(t.discounted_return(0.5), -2.0 - 1.0 - 0.5);
+        assert_eq!(t.discounted_return(1.0), -6.0);
+        // cut after exactly max_steps steps
+        let cut = sample_trajectory(&m, &right, StateId(0), 2, &mut Fixed(ZERO)).unwrap();
+        assert_eq!((cut.len(), cut.termination), (2, Termination::Truncated));
+        assert_eq!(cut.states.last(), Some(&StateId(2)));
+        let exact = sample_trajectory(&m, &right, StateId(1), 2, &mut Fixed(ZERO)).unwrap();
+        assert_eq!((exact.len(), exact.termination), (2, Termination::Terminated));
+        // a start in a terminal state: no step, terminated
+        let end = sample_trajectory(&m, &right, StateId(3), 10, &mut Fixed(ZERO)).unwrap();
+        assert_eq!((end.is_empty(), &end.states), (true, &vec![StateId(3)]));
+        assert_eq!(end.termination, Termination::Terminated);
+        assert_eq!(end.discounted_return(0.9), 0.0);
+        // a policy without an action where the episode goes on
+        let stuck = DeterministicPolicy::new(vec![Some(ActionId(0)), None, None, None]);
+        assert_eq!(
+            sample_trajectory(&m, &stuck, StateId(0), 10, &mut Fixed(ZERO)),
+            Err(MdpError::MissingAction { state: StateId(1) })
+        );
+        assert_eq!(serde_json::to_string(&Termination::Truncated).unwrap(), "\"truncated\"");
+    }
+
+    #[test]
+    fn streams_of_one_seed_differ() {
+        let draw = |seed, stream| rng_stream(seed, stream).random::<u64>();
+        assert_eq!(draw(3, 1), draw(3, 1));
+        assert_ne!(draw(3, 1), draw(3, 2));
+        assert_ne!(draw(3, 1), draw(4, 1));
     }
 }

@@ -374,6 +374,25 @@ mod tests {
     }
 
     #[test]
+    fn every_state_and_action_reads_its_own_entry() {
+        // 3 states, 2 actions, every reward distinct: an entry read from the wrong row or
+        // column shows
+        let next = vec![StateId(2), StateId(1), StateId(0), StateId(2), StateId(1), StateId(0)];
+        let reward = vec![0.5, 1.5, 2.5, 3.5, 4.5, 5.5];
+        let m = DeterministicMdp::new(2, next.clone(), reward.clone(), vec![false; 3]).unwrap();
+        let v = [10.0, 20.0, 40.0];
+        for s in StateId::all(3) {
+            for a in ActionId::all(2) {
+                let k = s.index() * 2 + a.index();
+                assert_eq!(m.reward(s, a), reward[k], "{s:?} {a:?}");
+                assert_eq!(m.expected_reward(s, a), reward[k], "{s:?} {a:?}");
+                assert_eq!(m.next_state(s, a), Some(next[k]), "{s:?} {a:?}");
+                assert_eq!(m.backup(s, a, 0.5, &v), reward[k] + 0.5 * v[next[k].index()]);
+            }
+        }
+    }
+
+    #[test]
     fn episodes_start_uniformly_in_the_live_states_unless_told_otherwise() {
         let next = vec![StateId(1); 6];
         let m = DeterministicMdp::new(2, next, vec![0.0; 6], vec![false, true, false]).unwrap();
@@ -397,9 +416,9 @@ mod tests {
 
     #[test]
     fn the_bellman_maximum_is_the_best_backup_in_every_lane() {
-        // 11 actions: two chunks of four and a rest of three; the best action is moved
+        // 19 actions: four chunks of four and a rest of three; the best action is moved
         // through every position
-        let n_actions = 11;
+        let n_actions = 19;
         let values: Vec<f64> = (0..n_actions).map(|k| (k as f64 * 0.37).sin()).collect();
         for best in 0..n_actions {
             let next: Vec<StateId> = (0..n_actions * n_actions)
@@ -409,13 +428,17 @@ mod tests {
             let mut terminal = vec![false; n_actions];
             terminal[n_actions - 1] = true;
             reward[best] = 10.0;
+            // and in state 1, whose row starts past the first
+            reward[n_actions + (best + 5) % n_actions] = 20.0;
             let m = DeterministicMdp::new(n_actions, next, reward, terminal).unwrap();
-            let by_action = ActionId::all(n_actions)
-                .map(|a| m.backup(StateId(0), a, 0.9, &values))
-                .fold(f64::NEG_INFINITY, f64::max);
-            let q = m.bellman_max(StateId(0), 0.9, &values);
-            assert_eq!(q, by_action, "best action {best}");
-            assert!(q >= 10.0 - 0.9, "best action {best}: {q}");
+            for (s, top) in [(StateId(0), 10.0), (StateId(1), 20.0)] {
+                let by_action = ActionId::all(n_actions)
+                    .map(|a| m.backup(s, a, 0.9, &values))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let q = m.bellman_max(s, 0.9, &values);
+                assert_eq!(q, by_action, "state {s:?}, best action {best}");
+                assert!(q >= top - 0.9, "state {s:?}, best action {best}: {q}");
+            }
             assert_eq!(m.bellman_max(StateId::new(n_actions - 1), 0.9, &values), 0.0);
         }
     }

@@ -666,6 +666,8 @@ mod tests {
         // action in a terminal state
         let ok = check(&[0.25, 0.75, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
         assert_eq!(ok.prob(StateId(0), ActionId(1)), 0.75);
+        assert_eq!(ok.prob(StateId(1), ActionId(2)), 1.0);
+        assert_eq!(ok.prob(StateId(1), ActionId(0)), 0.0);
         assert_eq!(ok.row(StateId(1)), &[0.0, 0.0, 1.0]);
         assert_eq!((ok.n_actions(), ok.n_states(), ok.table().len()), (3, 3, 9));
         assert_eq!(
@@ -745,6 +747,11 @@ mod tests {
         // a row whose sum rounds below the draw ends at its last positive action
         let short = StochasticPolicy::from_table_unchecked(4, vec![0.5, 0.0, 0.5 - 1e-12, 0.0]);
         assert_eq!(short.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(2)));
+        // three intervals: what is left of the draw after each one decides the next
+        let three = StochasticPolicy::from_table_unchecked(4, vec![0.25, 0.25, 0.5, 0.0]);
+        for (u, a) in [(1u64 << 61, 0), (3 << 61, 1), (1 << 63, 2), (u64::MAX, 2)] {
+            assert_eq!(three.sample(StateId(0), &mut Fixed(u)), Some(ActionId(a)), "{u}");
+        }
         let det = DeterministicPolicy::new(vec![Some(ActionId(1)), None]);
         assert_eq!(det.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(1)));
         assert_eq!(det.sample(StateId(1), &mut Fixed(0)), None);

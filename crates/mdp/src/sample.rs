@@ -256,6 +256,24 @@ mod tests {
     }
 
     #[test]
+    fn what_is_left_of_the_draw_after_each_interval_decides_the_next() {
+        // three outcomes of 0.25, 0.25 and 0.5, drawn at 1/8, 3/8, 1/2 and just below 1
+        let mut b = FiniteMdp::builder(3, 1);
+        b.transition(0, 0, 0, 0.25, 0.0)
+            .transition(0, 0, 1, 0.25, 0.0)
+            .transition(0, 0, 2, 0.5, 0.0)
+            .terminal(1)
+            .terminal(2);
+        let m = b.build().unwrap();
+        let dist = [(StateId(0), 0.25), (StateId(1), 0.25), (StateId(2), 0.5)];
+        for (word, next) in [(1u64 << 61, 0), (3 << 61, 1), (1 << 63, 2), (BELOW_ONE, 2)] {
+            let st = step(&m, StateId(0), ActionId(0), &mut Fixed(word)).unwrap();
+            assert_eq!(st.next, StateId(next), "{word}");
+            assert_eq!(sample_from(&dist, &mut Fixed(word)), StateId(next), "{word}");
+        }
+    }
+
+    #[test]
     fn outcomes_of_probability_zero_are_never_taken() {
         // a computed model may list outcomes of probability 0, first and last; a sum just
         // below one ends at the last positive outcome

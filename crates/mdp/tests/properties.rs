@@ -23,6 +23,16 @@ proptest! {
     }
 
     #[test]
+    fn ergodic_models_never_end(mdp in arb_ergodic_mdp(30, 4)) {
+        for s in StateId::all(mdp.n_states()) {
+            prop_assert!(!mdp.is_terminal(s));
+            for a in mdp.actions(s) {
+                prop_assert!(mdp.row(s, a).iter().all(|t| !t.done), "{:?} {:?}", s, a);
+            }
+        }
+    }
+
+    #[test]
     fn value_iteration_residual_policy_and_evaluation(mdp in arb_mdp(30, 4), gamma in 0.0f64..0.98) {
         let eps = 1e-9;
         let sol = ValueIteration::new(gamma).epsilon(eps).solve(&mdp).unwrap();

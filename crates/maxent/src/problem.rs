@@ -1062,8 +1062,8 @@ impl<'a, M: Mdp + ?Sized> MaxEntProblem<'a, M> {
             starts: vec![(info.start, 1.0)],
             dist: None,
         };
-        let n_slots = (self.features.kind() == FeatureKind::StateAction).then_some(self.dynamics.act_id.len());
-        let mut acc = Accumulator::new(self.dynamics.n_states, n_slots);
+        // only the recorded distributions are returned: no per-slot sums are kept
+        let mut acc = Accumulator::new(self.dynamics.n_states, None);
         let mut rec = Vec::with_capacity(info.horizon + 1);
         self.forward(&prep, &back, goal, &start, &mut acc, Some(&mut rec));
         let n = self.dynamics.n_states;

@@ -85,10 +85,10 @@ proptest! {
     #[test]
     fn mass_is_kept_and_terminal_states_absorb(
         n in 2..=7usize, a in 1..=3usize, k in 1..=2usize, horizon in 1..=8usize,
-        deterministic: bool, fast: bool, scale in 0.0..=30.0f64, seed: u64,
+        deterministic: bool, fast: bool, state_action: bool, scale in 0.0..=30.0f64, seed: u64,
     ) {
         let m = model(n, a, deterministic, seed);
-        let phi = features(n, a, k, false, seed);
+        let phi = features(n, a, k, state_action, seed);
         let kernel = if fast { Kernel::Auto } else { Kernel::LogSpace };
         let params = MaxEntParams::new(horizon).kernel(kernel).lengths(Lengths::PerDemonstration);
         let theta = weights(k, scale, seed);

@@ -240,3 +240,31 @@ fn states_out_of_range_name_their_field() {
         check_error_is(&["solve", "--mdp", p], &format!("error: {p}: {message}"));
     }
 }
+
+/// Runs `hirl solve` on the 4×4 lake with its stdout sent to `stdout`; returns (exit code,
+/// stderr).
+fn solve_into(stdout: std::process::Stdio) -> (i32, String) {
+    let env = fixtures().join("envs/frozenlake4x4.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hirl"))
+        .args(["solve", "--mdp", path_str(&env), "--gamma", "0.9"])
+        .stdout(stdout)
+        .output()
+        .expect("run hirl");
+    (out.status.code().unwrap_or(-1), String::from_utf8(out.stderr).unwrap())
+}
+
+#[test]
+fn a_closed_pipe_is_not_an_error_but_a_full_disk_is() {
+    // a pipe whose reader is gone before the command starts (`hirl ... | head`)
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let (code, stderr) = solve_into(writer.into());
+    assert_eq!((code, stderr.as_str()), (0, ""));
+    // every other write error is one: /dev/full refuses every write with ENOSPC
+    if let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") {
+        let (code, stderr) = solve_into(full.into());
+        assert_eq!(code, 2, "{stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+        assert!(stderr.starts_with("error: cannot write to stdout"), "{stderr}");
+    }
+}

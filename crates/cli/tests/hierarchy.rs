@@ -118,6 +118,10 @@ fn bad_input_gives_one_error_line_naming_what_is_wrong() {
         ],
         &[d],
     );
+    // two recordings are enough for leave-one-out
+    let two = run_ok(&["hierarchy", "evaluate", "--recordings", d, "--nav", n, "--task", "1"]);
+    assert_eq!(two["recordings"], 2);
+    assert_eq!(two["folds"].as_array().unwrap().len(), 2);
     // a recording of another task is not a plan to task 1's goal: the file is named
     let (other, _) = setup("other", Task::ClearTable, 20..21);
     std::fs::copy(other.join("r20.csv"), dir.join("r99.csv")).unwrap();
@@ -139,7 +143,7 @@ fn bad_input_gives_one_error_line_naming_what_is_wrong() {
             "--task",
             "1",
         ],
-        &["at least 2 recordings"],
+        &[one.to_str().unwrap(), "at least 2 recordings, found 1"],
     );
 }
 
@@ -166,6 +170,14 @@ fn a_trained_model_file_runs_as_the_model_trained_in_place() {
     assert_eq!(summary["h2"].as_array().unwrap().len(), 6);
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.starts_with("// hirl-hierarchy model"));
+    // path-length features unless told otherwise; --features reaches the file
+    assert!(text.contains("h2_features: path_length"), "{text}");
+    let other = scratch_dir().join("saved_model_euclidean.ron");
+    let train = ["hierarchy", "train", "--recordings", d, "--nav", n, "--task", "1"];
+    let out_euclidean = ["--features", "euclidean", "--out", other.to_str().unwrap()];
+    run_ok(&[&train[..], &out_euclidean[..]].concat());
+    let text_euclidean = std::fs::read_to_string(&other).unwrap();
+    assert!(text_euclidean.contains("h2_features: euclidean"), "{text_euclidean}");
     for state in [
         "2,2,2,2,1,1,1,1,1,1,2",
         "0,0,0,0,0,0,0,0,0,0,0",

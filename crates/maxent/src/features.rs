@@ -302,6 +302,21 @@ mod tests {
             MaxEntError::NonFiniteFeature { state: StateId(1), action: Some(ActionId(1)), feature: 0, value } if value.is_nan()
         ));
         assert!(e.to_string().contains("state 1, action 1"), "{e}");
+        // 3 states × 2 actions × 3 features: the last entry is state 2, action 1, feature 2
+        assert!(matches!(
+            Features::state_action(3, 2, 3, vec![0.0; 17]),
+            Err(MaxEntError::Length {
+                expected: 18,
+                found: 17,
+                ..
+            })
+        ));
+        let mut data = vec![0.0; 18];
+        data[17] = f64::INFINITY;
+        assert!(matches!(
+            Features::state_action(3, 2, 3, data).unwrap_err(),
+            MaxEntError::NonFiniteFeature { state: StateId(2), action: Some(ActionId(1)), feature: 2, value } if value == f64::INFINITY
+        ));
         assert!(matches!(
             Features::state(0, 2, vec![]),
             Err(MaxEntError::NoFeatures { .. })

@@ -118,7 +118,10 @@ fn bad_input_gives_one_error_line_naming_what_is_wrong() {
         ],
         &[d],
     );
-    // two recordings are enough for leave-one-out
+    // two recordings are enough for leave-one-out; other files and folders are not
+    // recordings, whatever their names
+    std::fs::write(dir.join("notes.txt"), "not a recording").unwrap();
+    std::fs::create_dir_all(dir.join("old.csv")).unwrap();
     let two = run_ok(&["hierarchy", "evaluate", "--recordings", d, "--nav", n, "--task", "1"]);
     assert_eq!(two["recordings"], 2);
     assert_eq!(two["folds"].as_array().unwrap().len(), 2);

@@ -326,6 +326,7 @@ mod tests {
             Err(MaxEntError::Length { .. })
         ));
         let phi = Features::state(1, 2, vec![0.0, -1.0]).unwrap();
+        assert_eq!(phi.table(), &[0.0, -1.0]);
         assert!(matches!(phi.rewards(&[1.0]), Err(MaxEntError::WeightsLength { .. })));
         assert!(matches!(
             phi.rewards(&[1.0, f64::INFINITY]),

@@ -52,6 +52,12 @@ fn learned_model(name: &str) -> PathBuf {
     assert_eq!(code, 0, "{stderr}");
     let v: Value = serde_json::from_str(&stdout).unwrap();
     assert_eq!(v["recordings"], 1);
+    // --max-iterations is the learner's budget: 3 updates, not yet converged
+    assert_eq!(
+        (v["iterations"].as_u64(), v["converged"].as_bool()),
+        (Some(3), Some(false)),
+        "{v}"
+    );
     assert!(v["paths"].as_u64().unwrap() >= 1, "{v}");
     assert!(v["nll_per_step"].as_f64().unwrap() > 0.0);
     let weights = v["weights"].as_array().unwrap();
@@ -103,6 +109,27 @@ fn learn_then_plan_prints_the_documented_keys() {
     assert!((l - length).abs() < 1e-9, "{l} vs {length}");
     let straight = ((3.22f64 - 0.9).powi(2) + (0.9f64 - 2.5).powi(2)).sqrt();
     assert!(l >= straight - 0.06 && l < 1.5 * straight, "{l}");
+}
+
+#[test]
+fn an_output_named_without_a_folder_is_written_in_the_working_folder() {
+    let dir = scratch_sub("bare");
+    let scene = fixtures().join("scenes/lab.ron");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hirl"))
+        .current_dir(&dir)
+        .args(["nav", "learn", "--recordings", path_str(&recordings()), "--scene"])
+        .args([path_str(&scene), "--out", "bare.ron", "--max-iterations", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // the model and nothing else: the temporary file was renamed in place
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["bare.ron"]);
+    let text = std::fs::read_to_string(dir.join("bare.ron")).unwrap();
+    assert!(text.contains("format: \"hirl-nav-model\""), "{text}");
 }
 
 #[test]

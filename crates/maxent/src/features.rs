@@ -287,6 +287,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_state_action_reward_is_read_at_its_own_cell_and_its_state_maximum_in_its_row() {
+        // 3 states × 3 actions, one feature of weight 1: the rewards are the table
+        let table = vec![1.0, 3.0, 2.0, 11.0, 12.0, 19.0, 5.0, 1.0, 2.0];
+        let phi = Features::state_action(3, 3, 1, table.clone()).unwrap();
+        let r = phi.rewards(&[1.0]).unwrap();
+        assert_eq!(r.kind(), FeatureKind::StateAction);
+        for s in StateId::all(3) {
+            for a in ActionId::all(3) {
+                assert_eq!(r.get(s, a), table[s.index() * 3 + a.index()], "{s:?} {a:?}");
+            }
+        }
+        let maxima: Vec<f64> = StateId::all(3).map(|s| r.state(s)).collect();
+        assert_eq!(maxima, [3.0, 19.0, 5.0]);
+        assert_eq!(r.values(), &table[..]);
+        assert_eq!(r.into_values(), table);
+    }
+
+    #[test]
     fn rejects_bad_tables_naming_the_cell() {
         assert!(matches!(
             Features::state(2, 2, vec![0.0; 3]),

@@ -242,6 +242,13 @@ mod tests {
                 .to_string()
                 .contains("not absorbing")
         );
+        for goal in ["4", "18446744073709551615"] {
+            let bad = SMALL.replace("\"goal\": 3", &format!("\"goal\": {goal}"));
+            assert_eq!(
+                parse_table_problem(&bad).unwrap_err().to_string(),
+                format!("field goal, entry 0: state {goal} is out of range (4 states)")
+            );
+        }
         let bad = SMALL.replace("[[0, 1, 2, 3]]", "[[0, 7]]");
         assert!(
             parse_table_problem(&bad)

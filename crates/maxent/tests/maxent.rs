@@ -782,6 +782,14 @@ fn every_bad_input_is_rejected_with_the_ids_at_fault() {
         &p.clone().discount(1.5),
         &["discount = 1.5"],
     );
+    // (0, 1]: no discount of 0, and 1 itself is the default
+    check_error(
+        &m,
+        &phi,
+        &[path(&[0, 1, 2])],
+        &p.clone().discount(0.0),
+        &["discount = 0"],
+    );
     check_error(
         &m,
         &phi,

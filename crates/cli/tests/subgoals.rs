@@ -171,6 +171,11 @@ fn bad_inputs_give_one_error_line_and_status_2() {
         &["subgoals", "--mdp", c, "--policy", path_str(&bad_action)],
         &["badaction.json", "state 1", "7 is not an action id below 2"],
     );
+    let past_last = scratch("pastlast.json", "[0, 2, 0, null]");
+    check_error(
+        &["subgoals", "--mdp", c, "--policy", path_str(&past_last)],
+        &["pastlast.json", "state 1", "2 is not an action id below 2"],
+    );
     let terminal_action = scratch("terminal.json", "[0, 0, 0, 1]");
     check_error(
         &["subgoals", "--mdp", c, "--policy", path_str(&terminal_action)],
@@ -228,4 +233,37 @@ fn rewards_too_large_for_q_learning_are_an_error_not_a_panic() {
              with gamma 0.99: values stay finite only for rewards up to 4.494e305 in magnitude"
         ),
     );
+}
+
+#[test]
+fn subgoals_of_a_pick_and_drop_world_say_where_the_hand_is() {
+    use hirl_gridworld::{Arm, GridState, parse_domain};
+    let domain = fixtures().join("domains/three_rooms.ron");
+    let d = path_str(&domain);
+    let solved = scratch(
+        "three_rooms_policy.json",
+        hirl(&["solve", "--mdp", d, "--gamma", "0.99"]).1,
+    );
+    let v = run_ok(&["subgoals", "--mdp", d, "--policy", path_str(&solved)]);
+    let world = parse_domain(&std::fs::read_to_string(&domain).unwrap()).unwrap();
+    let texts = v["subgoal_states"].as_array().unwrap();
+    assert_eq!(texts.len(), v["subgoals"].as_array().unwrap().len());
+    let mut arms = Vec::new();
+    for (text, s) in texts.iter().zip(v["subgoals"].as_array().unwrap()) {
+        let text = text.as_str().unwrap();
+        let s = s.as_u64().unwrap() as usize;
+        assert!(text.starts_with(&format!("{s}: ")), "{text}");
+        if let Some(GridState::At { hand, .. }) = world.state(hirl_mdp::StateId::new(s)) {
+            let arm = if hand.arm == Arm::Open {
+                "arm open"
+            } else {
+                "arm closed"
+            };
+            let holding = if hand.holding { "holding" } else { "empty" };
+            assert!(text.ends_with(&format!(", {arm}, {holding}")), "{text}");
+            arms.push(hand.arm);
+        }
+    }
+    // both kinds of hand are among the subgoals
+    assert!(arms.contains(&Arm::Open) && arms.contains(&Arm::Closed), "{texts:?}");
 }

@@ -249,6 +249,12 @@ mod tests {
                 format!("field goal, entry 0: state {goal} is out of range (4 states)")
             );
         }
+        // a field of the wrong length is named as such
+        let bad = SMALL.replace("\"goal\": 3", "\"goal\": 3, \"true_weights\": [1.0, 2.0]");
+        assert_eq!(
+            parse_table_problem(&bad).unwrap_err().to_string(),
+            "field true_weights, entry 0: true_weights has 2 entries for 1 features"
+        );
         let bad = SMALL.replace("[[0, 1, 2, 3]]", "[[0, 7]]");
         assert!(
             parse_table_problem(&bad)

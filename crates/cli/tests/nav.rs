@@ -115,10 +115,17 @@ fn learn_then_plan_prints_the_documented_keys() {
 fn an_output_named_without_a_folder_is_written_in_the_working_folder() {
     let dir = scratch_sub("bare");
     let scene = fixtures().join("scenes/lab.ron");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hirl"))
+    let recordings = recordings();
+    let args = [
+        "nav",
+        "learn",
+        "--recordings",
+        path_str(&recordings),
+        "--scene",
+        path_str(&scene),
+    ];
+    let out = command(&[&args[..], &["--out", "bare.ron", "--max-iterations", "1"]].concat())
         .current_dir(&dir)
-        .args(["nav", "learn", "--recordings", path_str(&recordings()), "--scene"])
-        .args([path_str(&scene), "--out", "bare.ron", "--max-iterations", "1"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -245,8 +245,7 @@ fn states_out_of_range_name_their_field() {
 /// stderr).
 fn solve_into(stdout: std::process::Stdio) -> (i32, String) {
     let env = fixtures().join("envs/frozenlake4x4.json");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_hirl"))
-        .args(["solve", "--mdp", path_str(&env), "--gamma", "0.9"])
+    let out = command(&["solve", "--mdp", path_str(&env), "--gamma", "0.9"])
         .stdout(stdout)
         .output()
         .expect("run hirl");

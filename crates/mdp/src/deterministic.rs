@@ -251,9 +251,10 @@ mod tests {
 
     #[test]
     fn agrees_with_its_stored_form() {
+        // every reward distinct: an entry read from the wrong row or column shows
         let next = vec![StateId(1), StateId(0), StateId(2), StateId(0), StateId(0), StateId(0)];
         let reward = vec![-1.0, -2.0, -0.5, -3.0, 0.0, 0.0];
-        let m = DeterministicMdp::new(2, next, reward, vec![false, false, true]).unwrap();
+        let m = DeterministicMdp::new(2, next.clone(), reward.clone(), vec![false, false, true]).unwrap();
         check_model(&m).unwrap();
         let f = FiniteMdp::from_model(&m).unwrap();
         let v = [1.0, 2.0, 3.0];
@@ -261,7 +262,12 @@ mod tests {
             for a in ActionId::all(2) {
                 assert_eq!(m.is_available(s, a), f.is_available(s, a));
                 if m.is_available(s, a) {
+                    let k = s.index() * 2 + a.index();
+                    assert_eq!(m.reward(s, a), reward[k], "{s:?} {a:?}");
+                    assert_eq!(m.expected_reward(s, a), reward[k], "{s:?} {a:?}");
+                    assert_eq!(m.next_state(s, a), Some(next[k]), "{s:?} {a:?}");
                     assert_eq!(m.backup(s, a, 0.9, &v), f.backup(s, a, 0.9, &v));
+                    assert_eq!(m.backup(s, a, 0.9, &v), reward[k] + 0.9 * v[next[k].index()]);
                 }
             }
         }
@@ -371,25 +377,6 @@ mod tests {
         // the maximum skips the masked action: V = (2, 1) gives −1 + 0.5 in state 0
         assert_eq!(m.bellman_max(StateId(0), 0.5, &[2.0, 1.0]), -0.5);
         assert_eq!(m.bellman_max(StateId(1), 0.5, &[2.0, 1.0]), 3.0);
-    }
-
-    #[test]
-    fn every_state_and_action_reads_its_own_entry() {
-        // 3 states, 2 actions, every reward distinct: an entry read from the wrong row or
-        // column shows
-        let next = vec![StateId(2), StateId(1), StateId(0), StateId(2), StateId(1), StateId(0)];
-        let reward = vec![0.5, 1.5, 2.5, 3.5, 4.5, 5.5];
-        let m = DeterministicMdp::new(2, next.clone(), reward.clone(), vec![false; 3]).unwrap();
-        let v = [10.0, 20.0, 40.0];
-        for s in StateId::all(3) {
-            for a in ActionId::all(2) {
-                let k = s.index() * 2 + a.index();
-                assert_eq!(m.reward(s, a), reward[k], "{s:?} {a:?}");
-                assert_eq!(m.expected_reward(s, a), reward[k], "{s:?} {a:?}");
-                assert_eq!(m.next_state(s, a), Some(next[k]), "{s:?} {a:?}");
-                assert_eq!(m.backup(s, a, 0.5, &v), reward[k] + 0.5 * v[next[k].index()]);
-            }
-        }
     }
 
     #[test]

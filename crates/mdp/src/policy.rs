@@ -483,7 +483,7 @@ pub fn boltzmann_policy<M: Mdp + ?Sized>(
 mod tests {
     use super::*;
     use crate::FiniteMdp;
-    use crate::test_models::Fixed;
+    use crate::test_models::{BELOW_ONE, BELOW_QUARTER, EIGHTH, Fixed, HALF, QUARTER, THREE_EIGHTHS, ZERO};
     use rand::SeedableRng;
 
     fn two_actions() -> FiniteMdp {
@@ -723,7 +723,7 @@ mod tests {
         let any: AnyPolicy = d.clone().into();
         assert_eq!(visits(&any, StateId(1)), visits(&d, StateId(1)));
         assert_eq!(any.n_states(), 3);
-        assert_eq!(any.sample(StateId(0), &mut Fixed(0)), Some(ActionId(1)));
+        assert_eq!(any.sample(StateId(0), &mut Fixed(ZERO)), Some(ActionId(1)));
         // a model without actions: no row is lost to a division by zero
         let none = StochasticPolicy::from_table_unchecked(0, vec![]);
         assert_eq!(none.n_states(), 0);
@@ -734,27 +734,24 @@ mod tests {
         let m = three_states();
         let pi = StochasticPolicy::for_model(&m, vec![0.25, 0.75, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]).unwrap();
         // u = 0, u = 0.25 exactly (the start of the second interval), u just below 1
-        assert_eq!(pi.sample(StateId(0), &mut Fixed(0)), Some(ActionId(0)));
-        assert_eq!(pi.sample(StateId(0), &mut Fixed(1 << 62)), Some(ActionId(1)));
-        assert_eq!(
-            pi.sample(StateId(0), &mut Fixed((1 << 62) - (1 << 11))),
-            Some(ActionId(0))
-        );
-        assert_eq!(pi.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(1)));
-        assert_eq!(pi.sample(StateId(2), &mut Fixed(0)), None);
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(ZERO)), Some(ActionId(0)));
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(QUARTER)), Some(ActionId(1)));
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(BELOW_QUARTER)), Some(ActionId(0)));
+        assert_eq!(pi.sample(StateId(0), &mut Fixed(BELOW_ONE)), Some(ActionId(1)));
+        assert_eq!(pi.sample(StateId(2), &mut Fixed(ZERO)), None);
         let any: AnyPolicy = pi.into();
-        assert_eq!(any.sample(StateId(0), &mut Fixed(1 << 62)), Some(ActionId(1)));
+        assert_eq!(any.sample(StateId(0), &mut Fixed(QUARTER)), Some(ActionId(1)));
         // a row whose sum rounds below the draw ends at its last positive action
         let short = StochasticPolicy::from_table_unchecked(4, vec![0.5, 0.0, 0.5 - 1e-12, 0.0]);
-        assert_eq!(short.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(2)));
+        assert_eq!(short.sample(StateId(0), &mut Fixed(BELOW_ONE)), Some(ActionId(2)));
         // three intervals: what is left of the draw after each one decides the next
         let three = StochasticPolicy::from_table_unchecked(4, vec![0.25, 0.25, 0.5, 0.0]);
-        for (u, a) in [(1u64 << 61, 0), (3 << 61, 1), (1 << 63, 2), (u64::MAX, 2)] {
+        for (u, a) in [(EIGHTH, 0), (THREE_EIGHTHS, 1), (HALF, 2), (BELOW_ONE, 2)] {
             assert_eq!(three.sample(StateId(0), &mut Fixed(u)), Some(ActionId(a)), "{u}");
         }
         let det = DeterministicPolicy::new(vec![Some(ActionId(1)), None]);
-        assert_eq!(det.sample(StateId(0), &mut Fixed(u64::MAX)), Some(ActionId(1)));
-        assert_eq!(det.sample(StateId(1), &mut Fixed(0)), None);
+        assert_eq!(det.sample(StateId(0), &mut Fixed(BELOW_ONE)), Some(ActionId(1)));
+        assert_eq!(det.sample(StateId(1), &mut Fixed(ZERO)), None);
     }
 
     #[test]

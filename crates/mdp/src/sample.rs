@@ -158,7 +158,9 @@ pub fn sample_trajectory<M: Mdp + ?Sized, P: Policy>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_models::{Fixed, Raw, chain, t};
+    use crate::test_models::{
+        BELOW_ONE, BELOW_QUARTER, EIGHTH, Fixed, HALF, QUARTER, Raw, THREE_EIGHTHS, ZERO, chain, t,
+    };
     use crate::{DeterministicMdp, DeterministicPolicy, FiniteMdp};
 
     #[test]
@@ -198,13 +200,6 @@ mod tests {
             .count();
         assert!((ones as f64 / n as f64 - 0.7).abs() < 0.02);
     }
-
-    /// `Fixed` words whose draws are 0, exactly 0.25, the largest double below 0.25, and
-    /// the largest double below 1.
-    const ZERO: u64 = 0;
-    const QUARTER: u64 = 1 << 62;
-    const BELOW_QUARTER: u64 = (1 << 62) - (1 << 11);
-    const BELOW_ONE: u64 = u64::MAX;
 
     #[test]
     fn a_step_takes_the_outcome_whose_interval_holds_the_draw() {
@@ -266,7 +261,7 @@ mod tests {
             .terminal(2);
         let m = b.build().unwrap();
         let dist = [(StateId(0), 0.25), (StateId(1), 0.25), (StateId(2), 0.5)];
-        for (word, next) in [(1u64 << 61, 0), (3 << 61, 1), (1 << 63, 2), (BELOW_ONE, 2)] {
+        for (word, next) in [(EIGHTH, 0), (THREE_EIGHTHS, 1), (HALF, 2), (BELOW_ONE, 2)] {
             let st = step(&m, StateId(0), ActionId(0), &mut Fixed(word)).unwrap();
             assert_eq!(st.next, StateId(next), "{word}");
             assert_eq!(sample_from(&dist, &mut Fixed(word)), StateId(next), "{word}");

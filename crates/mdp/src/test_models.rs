@@ -24,6 +24,16 @@ pub(crate) fn paying_loop(reward: f64) -> FiniteMdp {
 /// `(word >> 11) · 2⁻⁵³`, so that a test can put a draw exactly on a boundary.
 pub(crate) struct Fixed(pub u64);
 
+/// Words of [`Fixed`] and the draws they give: 0, 1/8, 1/4, the largest double below 1/4,
+/// 3/8, 1/2 and the largest double below 1.
+pub(crate) const ZERO: u64 = 0;
+pub(crate) const EIGHTH: u64 = 1 << 61;
+pub(crate) const QUARTER: u64 = 1 << 62;
+pub(crate) const BELOW_QUARTER: u64 = (1 << 62) - (1 << 11);
+pub(crate) const THREE_EIGHTHS: u64 = 3 << 61;
+pub(crate) const HALF: u64 = 1 << 63;
+pub(crate) const BELOW_ONE: u64 = u64::MAX;
+
 impl rand::TryRng for Fixed {
     type Error = std::convert::Infallible;
     fn try_next_u32(&mut self) -> Result<u32, Self::Error> {

@@ -13,12 +13,16 @@ pub fn fixtures() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures")
 }
 
+/// The command `hirl args`, for a test to set up further (its folder, its stdout).
+pub fn command(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_hirl"));
+    c.args(args);
+    c
+}
+
 /// Runs `hirl` with `args`; returns (exit code, stdout, stderr).
 pub fn hirl(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_hirl"))
-        .args(args)
-        .output()
-        .expect("run hirl");
+    let out = command(args).output().expect("run hirl");
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8(out.stdout).unwrap(),

@@ -222,11 +222,10 @@ fn policy_table<M: Mdp + ?Sized>(
             row[d.act_id[k] as usize] = p;
             total += p;
         }
-        if total > 0.0 {
-            // exp(Q − V) sums to one up to rounding; make it exact for the table check
-            for k in slots {
-                row[d.act_id[k] as usize] /= total;
-            }
+        // exp(Q − V) sums to one up to rounding (V is the log-sum of the same Q, so the
+        // largest term is at least 1 / |slots|); make it exact for the table check
+        for k in slots {
+            row[d.act_id[k] as usize] /= total;
         }
     }
     Ok(StochasticPolicy::for_model(model, probs)?)

@@ -24,7 +24,12 @@ fn chain_with_terminal(terminal: [bool; 3]) -> DeterministicMdp {
 
 /// One step-cost feature (−1 in the first two states) and one of the middle state alone.
 fn features() -> Features {
-    Features::state(3, 2, vec![-1.0, 0.0, -1.0, -1.0, 0.0, 0.0]).unwrap()
+    scaled_features(1.0)
+}
+
+/// [`features`] times `scale`.
+fn scaled_features(scale: f64) -> Features {
+    Features::state(3, 2, [-1.0, 0.0, -1.0, -1.0, 0.0, 0.0].map(|x| x * scale).to_vec()).unwrap()
 }
 
 fn demos() -> Vec<Demonstration> {
@@ -228,10 +233,37 @@ fn exponentiated_gradient_multiplies_by_the_exponential_and_halves_after_a_rejec
 }
 
 #[test]
+fn exponentiated_gradient_does_not_count_an_update_that_leaves_the_weights_as_they_were() {
+    // a step of 10⁻²⁰ multiplies every weight by exp(10⁻²⁰ · g) = 1 exactly: the trial is
+    // the start, its objective no higher, and the step halves until it passes its minimum
+    let mdp = chain();
+    let phi = Features::state(3, 2, vec![1.0, 0.5, 1.0, 0.0, 0.5, 0.5]).unwrap();
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta0 = [0.3, 0.7];
+    let start = problem.evaluate(&theta0).unwrap();
+    assert!(start.grad_norm > 0.0);
+    let eg = ExponentiatedGradient {
+        initial_step: 1e-20,
+        min_step: 1e-22,
+        stopping: stopping(100, 0.0, 0.0),
+    };
+    let fit = eg.fit(&problem, &theta0).unwrap();
+    assert_monotone(&fit, start.objective);
+    assert_eq!(fit.history.len(), 7, "{:?}", fit.history);
+    assert!(
+        fit.history
+            .iter()
+            .all(|s| !s.accepted && s.log_likelihood == start.objective)
+    );
+    assert_eq!(fit.theta, theta0);
+    assert!(fit.converged);
+}
+
+#[test]
 fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_gradient() {
     // features ten times larger: gradients above 1 long enough for restarts to show
     let mdp = chain();
-    let phi = Features::state(3, 2, vec![-10.0, 0.0, -10.0, -10.0, 0.0, 0.0]).unwrap();
+    let phi = scaled_features(10.0);
     let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
     let theta0 = [-0.1, 0.0];
     let start = problem.evaluate(&theta0).unwrap();
@@ -279,6 +311,130 @@ fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_
         assert!(restarts > 0 && quasi_newton > 0, "{tag}");
         assert!(fit.evaluation.objective > start.objective, "{tag}");
     }
+}
+
+#[test]
+fn lbfgs_keeps_the_curvature_pairs_of_tiny_updates() {
+    // features 10⁷ times larger: from 10⁻⁷ the updates are of 10⁻⁷ and less while the
+    // gradient stays above 1; the objective is strictly concave, so every update's pair
+    // (s, y) has s·y > 0 and is kept, and the next line search starts at 1, not at
+    // 1 / ‖g‖ as without pairs
+    let mdp = chain();
+    let phi = scaled_features(1e7);
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta0 = [-1e-7, 0.0];
+    let start = problem.evaluate(&theta0).unwrap();
+    let lbfgs = Lbfgs {
+        stopping: stopping(40, 1e-3, 0.0),
+        ..Lbfgs::default()
+    };
+    let fit = lbfgs.fit(&problem, &theta0).unwrap();
+    assert_monotone(&fit, start.objective);
+    let limit = lbfgs.max_line_search as i32;
+    let mut checked = 0;
+    for w in fit.history.windows(2) {
+        if w[0].accepted && w[1].accepted && w[0].grad_norm > 1.0 {
+            let j = (0..limit).find(|&j| 0.5f64.powi(j) == w[1].step);
+            assert!(j.is_some(), "{w:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked >= 3, "{checked} updates after an update: {:?}", fit.history);
+}
+
+#[test]
+fn lbfgs_keeps_the_curvature_pair_of_an_update_where_the_gradient_barely_changes() {
+    // far out on the step-cost weight the soft policy is greedy to within e⁻²⁵: the first
+    // update (a step of length 1) changes the gradient by about 10⁻¹⁰ while it stays
+    // above 1; its pair has s·y > 0 and is kept all the same, so the next line search
+    // starts at 1 and not at 1 / ‖g‖
+    let mdp = chain();
+    let phi = scaled_features(10.0);
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &MaxEntParams::new(6)).unwrap();
+    let theta0 = [3.5, 0.0];
+    let start = problem.evaluate(&theta0).unwrap();
+    let lbfgs = Lbfgs {
+        stopping: stopping(2, 0.0, 0.0),
+        ..Lbfgs::default()
+    };
+    let fit = lbfgs.fit(&problem, &theta0).unwrap();
+    let h = &fit.history;
+    let tag = format!("start {start:?}: {h:?}");
+    assert_monotone(&fit, start.objective);
+    assert!(h[0].accepted && h[0].step == 1.0 / start.grad_norm, "{tag}");
+    let theta1: Vec<f64> = theta0
+        .iter()
+        .zip(&start.gradient)
+        .map(|(t, g)| t + h[0].step * g)
+        .collect();
+    let after = problem.evaluate(&theta1).unwrap();
+    let y = start
+        .gradient
+        .iter()
+        .zip(&after.gradient)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(y > 0.0 && y < 1e-8 && after.grad_norm > 1.0, "change {y}, {tag}");
+    let limit = lbfgs.max_line_search as i32;
+    assert!((0..=limit).any(|j| 0.5f64.powi(j) == h[1].step), "{tag}");
+}
+
+#[test]
+fn lbfgs_refuses_a_first_step_that_lowers_the_log_likelihood_by_less_than_its_margin() {
+    // With the features scaled by c the objective is ℓ(cθ), ℓ that of `features()`, and
+    // L-BFGS's first trial from 0 (the gradient c·g times 1 / (c‖g‖)) lands where ℓ is at
+    // c·ĝ. Choose c past the point where ℓ along ĝ falls back to its start, so that the
+    // trial lowers the objective by less than the Armijo margin 10⁻⁴ · step · slope
+    // (= 10⁻⁴ · c‖g‖): a line search that compares against the start minus the margin
+    // keeps it; the rule refuses it and halves.
+    let mdp = chain();
+    let params = MaxEntParams::new(6);
+    let phi1 = features();
+    let unit = MaxEntProblem::new(&mdp, &phi1, &demos(), &params).unwrap();
+    let start = unit.evaluate(&[0.0, 0.0]).unwrap();
+    let g = &start.gradient;
+    let along = |r: f64| {
+        let theta: Vec<f64> = g.iter().map(|x| r * x / start.grad_norm).collect();
+        unit.evaluate(&theta).unwrap().objective - start.objective
+    };
+    // the change at c, less half the margin at c: positive just past 0, negative far out
+    let below_by_half_a_margin = |r: f64| along(r) + 0.5e-4 * r * start.grad_norm;
+    let (mut lo, mut hi) = (1e-3, 1.0);
+    while below_by_half_a_margin(hi) > 0.0 {
+        hi *= 2.0;
+        assert!(hi < 1e6, "the objective does not fall along the gradient");
+    }
+    assert!(below_by_half_a_margin(lo) > 0.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if below_by_half_a_margin(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let c = hi;
+    let margin = 1e-4 * c * start.grad_norm;
+    assert!(
+        along(c) < 0.0 && along(c) > -margin,
+        "change {} at c = {c}, margin {margin}",
+        along(c)
+    );
+    assert!(c * start.grad_norm > 1.0, "the first step is 1 / ‖g‖ only above 1");
+
+    let phi = scaled_features(c);
+    let problem = MaxEntProblem::new(&mdp, &phi, &demos(), &params).unwrap();
+    let first = problem.evaluate(&[0.0, 0.0]).unwrap();
+    let lbfgs = Lbfgs {
+        stopping: stopping(1, 0.0, 0.0),
+        ..Lbfgs::default()
+    };
+    let fit = lbfgs.fit(&problem, &[0.0, 0.0]).unwrap();
+    let step0 = 1.0 / first.grad_norm;
+    let s = &fit.history[0];
+    assert!(s.accepted && s.step < step0, "{:?} (first trial {step0})", fit.history);
+    assert_monotone(&fit, first.objective);
 }
 
 #[test]

@@ -6,7 +6,7 @@ use hirl_maxent::{
     Demonstration, Features, FinalState, Kernel, Lbfgs, Lengths, MaxEntParams, MaxEntProblem, SoftPolicy, Stopping,
 };
 use hirl_mdp::random::{RandomMdp, random_mdp};
-use hirl_mdp::{FiniteMdp, Mdp, StateId, rng_stream};
+use hirl_mdp::{ActionId, FiniteMdp, Mdp, StateId, rng_stream};
 use proptest::prelude::*;
 use rand::RngExt;
 
@@ -130,6 +130,27 @@ proptest! {
         let problem = MaxEntProblem::new(&m, &phi, &ds, &params).unwrap();
         let theta = weights(k, 2.0, seed + 3);
         let e = problem.evaluate(&theta).unwrap();
+        // state-action features: the visitation of (s, a) at s · A + a, summing over the
+        // actions to that of s and giving the expected features with φ(s, a)
+        prop_assert_eq!(e.state_action_visitation.is_some(), state_action);
+        if let Some(sav) = &e.state_action_visitation {
+            prop_assert_eq!(sav.len(), n * a);
+            let mut expected = vec![0.0; k];
+            for s in 0..n {
+                let row = &sav[s * a..(s + 1) * a];
+                let total: f64 = row.iter().sum();
+                prop_assert!((total - e.visitation[s]).abs() <= 1e-12 * (1.0 + total.abs()),
+                    "state {}: {} against {}", s, total, e.visitation[s]);
+                for (act, v) in row.iter().enumerate() {
+                    for (x, f) in expected.iter_mut().zip(phi.row(StateId::new(s), ActionId::new(act))) {
+                        *x += v * f;
+                    }
+                }
+            }
+            for (x, y) in expected.iter().zip(&e.expected_features) {
+                prop_assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{:?} against {:?}", expected, e.expected_features);
+            }
+        }
         let penalty = 0.5 * lambda * theta.iter().map(|w| w * w).sum::<f64>();
         prop_assert!((e.objective - (e.log_likelihood - penalty)).abs() <= 1e-12 * (1.0 + e.objective.abs()));
         let h = 1e-5;

@@ -51,7 +51,11 @@ impl Bytes<'_> {
         at.checked_add(n).and_then(|end| self.data.get(at..end)).ok_or_else(|| {
             err(
                 at,
-                format!("the file ends before {n} more bytes ({} in all)", self.data.len()),
+                format!(
+                    "the file ends before {n} more byte{} ({} in all)",
+                    if n == 1 { "" } else { "s" },
+                    self.data.len()
+                ),
             )
         })
     }
@@ -444,6 +448,16 @@ mod tests {
         // −0.5: sign, exponent 128
         assert_eq!(decode_f32([0x00, 0xC0, 0x00, 0x00], Processor::Dec), -0.5);
         assert_eq!(decode_f32([0, 0, 0, 0], Processor::Dec), 0.0);
+        // exponent 0 is zero whatever the fraction bits (the low bit of byte 0 and the
+        // second word): never the tiny number their IEEE reading would give
+        assert_eq!(decode_f32([0x01, 0x00, 0x34, 0x12], Processor::Dec).to_bits(), 0);
+        assert_eq!(decode_f32([0x7F, 0x00, 0xFF, 0xFF], Processor::Dec).to_bits(), 0);
+        // exponent 1, the smallest VAX number: 2⁻¹²⁸ (its high bit in byte 0, the sign
+        // and the rest of the exponent in byte 1)
+        assert_eq!(decode_f32([0x80, 0x00, 0x00, 0x00], Processor::Dec), 2f32.powi(-128));
+        assert_eq!(decode_f32([0x80, 0x80, 0x00, 0x00], Processor::Dec), -(2f32.powi(-128)));
+        // exponent 2 (its low bit in byte 1): 2⁻¹²⁷
+        assert_eq!(decode_f32([0x00, 0x01, 0x00, 0x00], Processor::Dec), 2f32.powi(-127));
         assert_eq!(decode_f32(1.5f32.to_be_bytes(), Processor::Mips), 1.5);
     }
 

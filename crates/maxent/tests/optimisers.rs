@@ -6,8 +6,8 @@ mod common;
 
 use common::{assert_doubles_and_halves, assert_monotone};
 use hirl_maxent::{
-    Demonstration, ExponentiatedGradient, Features, GradientAscent, Lbfgs, MaxEntError, MaxEntParams, MaxEntProblem,
-    Optimizer, Stopping,
+    Demonstration, ExponentiatedGradient, Features, FitStep, GradientAscent, Lbfgs, MaxEntError, MaxEntParams,
+    MaxEntProblem, Optimizer, Stopping,
 };
 use hirl_mdp::{DeterministicMdp, StateId};
 
@@ -44,6 +44,18 @@ fn stopping(max_iterations: usize, gradient_tolerance: f64, ll_tolerance: f64) -
         max_iterations,
         gradient_tolerance,
         ll_tolerance,
+    }
+}
+
+/// Whether the update `s` of an L-BFGS run whose line searches try at most `limit` steps
+/// had its line search start at `first`: its step is `first` halved j times, j below the
+/// limit for an accepted update; a rejected update reports it halved `limit` times.
+fn searched_from(first: f64, s: &FitStep, limit: usize) -> bool {
+    let j = (0..=limit).find(|&j| first * 0.5f64.powi(j as i32) == s.step);
+    if s.accepted {
+        j.is_some_and(|j| j < limit)
+    } else {
+        j == Some(limit)
     }
 }
 
@@ -269,9 +281,6 @@ fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_
     let start = problem.evaluate(&theta0).unwrap();
     assert!(start.grad_norm > 1.0, "{}", start.grad_norm);
     let base = |norm: f64| (1.0 / norm).min(1.0);
-    // an update's step is its line search's first step halved j times, j below the
-    // limit for an accepted update; a rejected update reports it halved `limit` times
-    let halvings = |first: f64, step: f64| (0..=8).find(|&j| first * 0.5f64.powi(j) == step);
     for (memory, limit) in [(1, 2), (3, 2), (2, 3)] {
         let lbfgs = Lbfgs {
             memory,
@@ -285,14 +294,7 @@ fn lbfgs_starts_with_a_step_of_one_over_the_gradient_norm_and_restarts_from_the_
             "{tag}"
         );
         assert_monotone(&fit, start.objective);
-        let expect = |first: f64, s: &hirl_maxent::FitStep| {
-            let j = halvings(first, s.step);
-            if s.accepted {
-                j.is_some_and(|j| j < limit as i32)
-            } else {
-                j == Some(limit as i32)
-            }
-        };
+        let expect = |first: f64, s: &FitStep| searched_from(first, s, limit);
         assert!(expect(base(start.grad_norm), &fit.history[0]), "{tag}");
         let (mut restarts, mut quasi_newton) = (0, 0);
         for w in fit.history.windows(2) {
@@ -330,12 +332,10 @@ fn lbfgs_keeps_the_curvature_pairs_of_tiny_updates() {
     };
     let fit = lbfgs.fit(&problem, &theta0).unwrap();
     assert_monotone(&fit, start.objective);
-    let limit = lbfgs.max_line_search as i32;
     let mut checked = 0;
     for w in fit.history.windows(2) {
         if w[0].accepted && w[1].accepted && w[0].grad_norm > 1.0 {
-            let j = (0..limit).find(|&j| 0.5f64.powi(j) == w[1].step);
-            assert!(j.is_some(), "{w:?}");
+            assert!(searched_from(1.0, &w[1], lbfgs.max_line_search), "{w:?}");
             checked += 1;
         }
     }
@@ -376,8 +376,7 @@ fn lbfgs_keeps_the_curvature_pair_of_an_update_where_the_gradient_barely_changes
         .sum::<f64>()
         .sqrt();
     assert!(y > 0.0 && y < 1e-8 && after.grad_norm > 1.0, "change {y}, {tag}");
-    let limit = lbfgs.max_line_search as i32;
-    assert!((0..=limit).any(|j| 0.5f64.powi(j) == h[1].step), "{tag}");
+    assert!(searched_from(1.0, &h[1], lbfgs.max_line_search), "{tag}");
 }
 
 #[test]

@@ -171,6 +171,18 @@ fn entry(bytes: &[u8], id: i8, name: &[u8]) -> usize {
     bytes.windows(pattern.len()).position(|w| w == pattern).unwrap()
 }
 
+/// The byte of the offset to the next entry in the entry `name` of group `id`: after it a
+/// group's description, or a parameter's type, number of dimensions, dimensions and value.
+fn next_offset_at(bytes: &[u8], id: i8, name: &[u8]) -> usize {
+    entry(bytes, id, name) + 2 + name.len()
+}
+
+/// The first byte of the value of parameter `name` of group `id`.
+fn value_at(bytes: &[u8], id: i8, name: &[u8]) -> usize {
+    let link = next_offset_at(bytes, id, name);
+    link + 4 + usize::from(bytes[link + 3])
+}
+
 /// `original` with `edit` applied, read.
 fn read_edited(original: &[u8], edit: &dyn Fn(&mut Vec<u8>)) -> Result<RawRecording, String> {
     let mut bytes = original.to_vec();
@@ -349,8 +361,7 @@ fn faults_of_the_parameter_section_are_named_at_their_byte() {
     let error = |edit: &dyn Fn(&mut Vec<u8>)| read_edited(&original, edit).unwrap_err();
     // POINT is group 2; an entry's offset to the next entry follows its name, then a
     // parameter's type, its number of dimensions and the dimensions
-    let units = entry(&original, 2, b"UNITS");
-    let link = units + 2 + 5;
+    let link = next_offset_at(&original, 2, b"UNITS");
     assert_eq!(
         error(&|b| b[link + 2] = 3),
         format!("C3D, byte {}: parameter UNITS: unknown data type 3", link + 2)
@@ -359,7 +370,7 @@ fn faults_of_the_parameter_section_are_named_at_their_byte() {
         error(&|b| b[link..link + 2].copy_from_slice(&(-4i16).to_le_bytes())),
         format!("C3D, byte {link}: negative offset -4 to the next parameter")
     );
-    let labels = entry(&original, 2, b"LABELS") + 2 + 6;
+    let labels = next_offset_at(&original, 2, b"LABELS");
     assert_eq!(
         error(&|b| b[labels + 4..labels + 6].copy_from_slice(&[255, 255])),
         format!(
@@ -369,7 +380,7 @@ fn faults_of_the_parameter_section_are_named_at_their_byte() {
     );
     // two character parameters whose values overlap what follows them, each within the
     // file, but together more than it has bytes: refused at the second's dimensions
-    let descriptions = entry(&original, 2, b"DESCRIPTIONS") + 2 + 12;
+    let descriptions = next_offset_at(&original, 2, b"DESCRIPTIONS");
     assert_eq!(
         error(&|b| {
             for d in [labels, descriptions] {
@@ -390,7 +401,11 @@ fn an_entry_of_group_id_0_is_skipped() {
     // over, and with it nothing the reader uses
     let original = fixture("task1_short.c3d");
     let trial = entry(&original, -3, b"TRIAL");
-    assert_eq!(original[trial + 2 + 5 + 2], 11, "TRIAL's description length");
+    assert_eq!(
+        original[next_offset_at(&original, -3, b"TRIAL") + 2],
+        11,
+        "TRIAL's description length"
+    );
     assert_eq!(
         read_edited(&original, &|b| b[trial + 1] = 0),
         Ok(parse_c3d(&original).unwrap())
@@ -403,7 +418,7 @@ fn the_frame_count_comes_from_point_frames_before_the_header() {
     let frames = |edit: &dyn Fn(&mut Vec<u8>)| read_edited(&original, edit).map(|r| r.times.len());
     // POINT:FRAMES, an int16 scalar: its type, number of dimensions and value follow the
     // offset to the next entry
-    let link = entry(&original, 2, b"FRAMES") + 2 + 6;
+    let link = next_offset_at(&original, 2, b"FRAMES");
     assert_eq!((original[link + 2], original[link + 3]), (2, 0));
     // the header's first and last frame (bytes 6 and 8) made 3 and 10
     let header = |b: &mut Vec<u8>| {
@@ -443,9 +458,8 @@ fn the_frame_count_comes_from_point_frames_before_the_header() {
 fn a_frame_rate_or_a_scale_out_of_range_is_an_error() {
     let original = fixture("task1_short.c3d");
     // POINT:RATE and POINT:SCALE, float scalars: the value after type and dimensions
-    let value_at = |name: &[u8]| entry(&original, 2, name) + 2 + name.len() + 4;
     let set = |name: &'static [u8], v: f32| {
-        let at = value_at(name);
+        let at = value_at(&original, 2, name);
         move |b: &mut Vec<u8>| b[at..at + 4].copy_from_slice(&v.to_le_bytes())
     };
     for (v, shown) in [(0.0, "0"), (-30.0, "-30"), (f32::INFINITY, "inf"), (f32::NAN, "NaN")] {
@@ -466,8 +480,9 @@ fn a_frame_rate_or_a_scale_out_of_range_is_an_error() {
 #[test]
 fn points_without_labels_are_numbered() {
     let original = fixture("task1_short.c3d");
-    let labels = entry(&original, 2, b"LABELS");
-    let read = read_edited(&original, &|b| b[labels + 2 + 5] = b'X').unwrap();
+    let labels = next_offset_at(&original, 2, b"LABELS");
+    // the name's last letter: LABELX
+    let read = read_edited(&original, &|b| b[labels - 1] = b'X').unwrap();
     let full = parse_c3d(&original).unwrap();
     assert_eq!(read.tracks.len(), 11);
     for (i, (t, u)) in read.tracks.iter().zip(&full.tracks).enumerate() {
@@ -483,8 +498,7 @@ fn units_axes_and_labels_come_from_the_point_parameters() {
     assert!(full.warnings.is_empty(), "{:?}", full.warnings);
     // the values of POINT:UNITS (4 characters), POINT:Y_SCREEN (2) and POINT:LABELS
     // (11 × 11), after type and dimensions
-    let value_at = |name: &[u8], dims: usize| entry(&original, 2, name) + 2 + name.len() + 4 + dims;
-    let units = value_at(b"UNITS", 1);
+    let units = value_at(&original, 2, b"UNITS");
     let with_units =
         |text: &'static [u8; 4]| read_edited(&original, &move |b| b[units..units + 4].copy_from_slice(text));
     let scaled = |r: &RawRecording, factor: f64| {
@@ -511,7 +525,7 @@ fn units_axes_and_labels_come_from_the_point_parameters() {
         )
     );
 
-    let y = value_at(b"Y_SCREEN", 1);
+    let y = value_at(&original, 2, b"Y_SCREEN");
     assert_eq!(full.up, UpAxis::Z);
     for text in [b"+Y", b"+y"] {
         let r = read_edited(&original, &|b| b[y..y + 2].copy_from_slice(text)).unwrap();
@@ -525,7 +539,7 @@ fn units_axes_and_labels_come_from_the_point_parameters() {
     );
 
     // the third label made the first's
-    let labels = value_at(b"LABELS", 2);
+    let labels = value_at(&original, 2, b"LABELS");
     assert_eq!(
         read_edited(&original, &|b| b.copy_within(labels..labels + 11, labels + 22)).unwrap_err(),
         "duplicated rigid body \"cup_blue\" (columns 1 and 3)"
@@ -566,7 +580,7 @@ fn a_numeric_array_that_runs_past_the_end_is_an_error_at_its_first_missing_entry
     // int16 or 123 × 100 floats: within the file's size, but running past its end from
     // where it starts
     let original = fixture("task1_short.c3d");
-    let link = entry(&original, 3, b"ACTUAL_END_FIELD") + 2 + 16;
+    let link = next_offset_at(&original, 3, b"ACTUAL_END_FIELD");
     let len = original.len();
     for (kind, size, dims) in [(2u8, 2usize, [196u8, 125]), (4, 4, [123, 100])] {
         let mut bytes = original.clone();

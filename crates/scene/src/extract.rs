@@ -546,7 +546,7 @@ pub fn extract(scene: &Scene, recording: &Recording, params: &ExtractParams) -> 
             }
         }
     }
-    events.sort_by_key(|e| (e.frame, e.kind.rank()));
+    sort_events(&mut events);
 
     let world_states = world_states_from_events(initial, &events, n)?;
     let h1 = h1_sequence(&world_states);
@@ -563,6 +563,12 @@ pub fn extract(scene: &Scene, recording: &Recording, params: &ExtractParams) -> 
         paths,
         warnings,
     })
+}
+
+/// Events in frame order; within a frame releases come first, then zone changes, then
+/// grasps, so that a hand lets go before it takes and the person has arrived before taking.
+fn sort_events(events: &mut [Event]) {
+    events.sort_by_key(|e| (e.frame, e.kind.rank()));
 }
 
 /// The H1 states of the spans with nothing held, consecutive duplicates merged.
@@ -756,6 +762,134 @@ mod tests {
     }
 
     #[test]
+    fn within_a_frame_a_release_comes_before_a_zone_change_and_a_grasp() {
+        let cup = Object::Cup(crate::Color::Blue);
+        let grasp = Event {
+            frame: 10,
+            kind: EventKind::Grasp {
+                object: Object::Jug,
+                from: Location::BigShelf,
+            },
+        };
+        let zone = Event {
+            frame: 10,
+            kind: EventKind::Zone {
+                from: Zone::Table,
+                to: Zone::BigShelf,
+            },
+        };
+        let release = Event {
+            frame: 10,
+            kind: EventKind::Release {
+                object: cup,
+                to: Location::Table,
+            },
+        };
+        let earlier = Event { frame: 9, ..grasp };
+        let mut events = [grasp, zone, earlier, release];
+        sort_events(&mut events);
+        assert_eq!(events, [earlier, release, zone, grasp]);
+        let mut events = [zone, grasp, release];
+        sort_events(&mut events);
+        assert_eq!(events, [release, zone, grasp]);
+        // with the cup in hand, it is put down in the frame the jug is taken
+        let s0: WorldState = "2,2,2,2,1,1,1,1,1,1,2".parse().unwrap();
+        let take_cup = Event {
+            frame: 5,
+            kind: EventKind::Grasp {
+                object: cup,
+                from: Location::SmallShelf,
+            },
+        };
+        let held = world_states_from_events(s0, &[take_cup], 100).unwrap()[1].value;
+        assert!(world_states_from_events(held, &[grasp, release], 100).is_err());
+        let ws = world_states_from_events(held, &[release, grasp], 100).unwrap();
+        assert_eq!(ws.last().unwrap().start, 10);
+    }
+
+    #[test]
+    fn a_second_carry_starts_its_segment_at_the_first_release() {
+        let s0: WorldState = "2,2,2,2,1,1,1,1,1,1,2".parse().unwrap();
+        let cup = Object::Cup(crate::Color::Blue);
+        let at = |frame, kind| Event { frame, kind };
+        let ev = [
+            at(
+                10,
+                EventKind::Grasp {
+                    object: cup,
+                    from: Location::SmallShelf,
+                },
+            ),
+            at(
+                20,
+                EventKind::Release {
+                    object: cup,
+                    to: Location::Table,
+                },
+            ),
+            at(
+                30,
+                EventKind::Zone {
+                    from: Zone::Table,
+                    to: Zone::BigShelf,
+                },
+            ),
+            at(
+                40,
+                EventKind::Grasp {
+                    object: Object::Jug,
+                    from: Location::BigShelf,
+                },
+            ),
+            at(
+                50,
+                EventKind::Release {
+                    object: Object::Jug,
+                    to: Location::Table,
+                },
+            ),
+        ];
+        let ws = world_states_from_events(s0, &ev, 100).unwrap();
+        let seg = branch_segments(&ws, &ev);
+        assert_eq!(seg.len(), 2);
+        assert_eq!((seg[0].start, seg[0].end, seg[1].start, seg[1].end), (0, 20, 20, 50));
+        assert_eq!((seg[1].from, seg[1].to), (Some(Location::BigShelf), Location::Table));
+        let starts: Vec<usize> = seg[1].states.iter().map(|s| s.start).collect();
+        assert_eq!(starts, [20, 30, 40, 50]);
+    }
+
+    #[test]
+    fn smoothing_windows_keep_their_length_at_the_ends() {
+        // along a line, the 7-frame median at either end repeats the fourth frame from it
+        // and the 9-frame mean averages four of those repeats with the next five frames
+        let line: Vec<Point3> = (0..50).map(|i| Point3::new(i as f64 * 0.01, 1.0, 0.5)).collect();
+        let s = smooth(&line, 7, 9);
+        let end = (4.0 * 0.03 + 0.04 + 0.05 + 0.06 + 0.07 + 0.08) / 9.0;
+        assert!((s[0].x - end).abs() < 1e-12, "{}", s[0].x);
+        assert!((s[49].x - (0.49 - end)).abs() < 1e-12, "{}", s[49].x);
+        assert!((s[7].x - 0.07).abs() < 1e-12 && (s[42].x - 0.42).abs() < 1e-12);
+        // a run of three outliers is outvoted by a 7-frame median, in the middle and at an end
+        let mut v = line.clone();
+        for i in [20, 21, 22, 47, 48, 49] {
+            v[i].y = 1.3;
+        }
+        let s = smooth(&v, 7, 1);
+        assert!(s.iter().all(|p| (p.y - 1.0).abs() < 1e-12));
+        let s = smooth(&v, 5, 1);
+        assert!((s[21].y - 1.3).abs() < 1e-12, "a 5-frame median keeps a run of three");
+        // a track shorter than a window is one window; of an even count the median is the
+        // mean of the middle two
+        let short: Vec<Point3> = [1.0, 2.0, 10.0, 3.0]
+            .iter()
+            .map(|&y| Point3::new(0.0, y, 0.0))
+            .collect();
+        assert!(smooth(&short, 7, 1).iter().all(|p| p.y == 2.5));
+        let short: Vec<Point3> = [1.0, 2.0, 10.0].iter().map(|&y| Point3::new(0.0, y, 0.0)).collect();
+        assert!(smooth(&short, 7, 1).iter().all(|p| p.y == 2.0));
+        assert!(smooth(&short, 1, 9).iter().all(|p| (p.y - 13.0 / 3.0).abs() < 1e-12));
+    }
+
+    #[test]
     fn parameters_are_checked() {
         assert!(ExtractParams::default().check().is_ok());
         let p = ExtractParams {
@@ -768,5 +902,74 @@ mod tests {
             ..ExtractParams::default()
         };
         assert!(p.check().unwrap_err().to_string().contains("onset_distance"));
+    }
+
+    #[test]
+    fn every_threshold_is_refused_by_name() {
+        let refused = |p: ExtractParams| p.check().map_err(|e| e.to_string()).unwrap_err();
+        type Window = fn(&mut ExtractParams) -> &mut usize;
+        let windows: [(&str, Window); 2] = [
+            ("median_frames", |p| &mut p.median_frames),
+            ("mean_frames", |p| &mut p.mean_frames),
+        ];
+        for (name, field) in windows {
+            for n in [0, 2, 8] {
+                let mut p = ExtractParams::default();
+                *field(&mut p) = n;
+                let e = refused(p);
+                assert!(e.contains(name) && e.contains("must be odd"), "{name} = {n}: {e}");
+            }
+        }
+        type Field = fn(&mut ExtractParams) -> &mut f64;
+        let positive: [(&str, Field); 7] = [
+            ("rest_window_s", |p| &mut p.rest_window_s),
+            ("rest_spread", |p| &mut p.rest_spread),
+            ("grasp_distance", |p| &mut p.grasp_distance),
+            ("onset_distance", |p| &mut p.onset_distance),
+            ("level_tolerance", |p| &mut p.level_tolerance),
+            ("reach", |p| &mut p.reach),
+            ("carry_distance", |p| &mut p.carry_distance),
+        ];
+        for (name, field) in positive {
+            for v in [0.0, -0.5, f64::INFINITY, f64::NAN] {
+                let mut p = ExtractParams::default();
+                *field(&mut p) = v;
+                let e = refused(p);
+                assert!(e.contains(name) && e.contains("must be positive"), "{name} = {v}: {e}");
+            }
+        }
+        for v in [-0.001, f64::INFINITY, f64::NAN] {
+            let e = refused(ExtractParams {
+                footprint_margin: v,
+                ..ExtractParams::default()
+            });
+            assert!(
+                e.contains("footprint_margin") && e.contains("must not be negative"),
+                "{v}: {e}"
+            );
+        }
+        let touching = ExtractParams {
+            footprint_margin: 0.0,
+            ..ExtractParams::default()
+        };
+        assert!(
+            touching.check().is_ok(),
+            "a margin of 0 keeps the footprints as they are"
+        );
+        let e = refused(ExtractParams {
+            onset_distance: 0.02,
+            grasp_distance: 0.02,
+            ..ExtractParams::default()
+        });
+        assert!(
+            e.contains("onset_distance") && e.contains("below grasp_distance"),
+            "{e}"
+        );
+        let below = ExtractParams {
+            onset_distance: 0.019,
+            grasp_distance: 0.02,
+            ..ExtractParams::default()
+        };
+        assert!(below.check().is_ok());
     }
 }

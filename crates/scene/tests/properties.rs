@@ -14,33 +14,14 @@
 //! in about one run of three. Those runs are the whole measure: inputs at the reader's
 //! thresholds that they did not meet may still fail.
 
-use hirl_scene::recording::{BodyKind, RawTrack, SourceFormat};
-use hirl_scene::{
-    ExtractParams, Location, Object, Point3, RawRecording, ReadParams, Recording, Scene, UpAxis, Zone, extract,
-};
+use hirl_scene::{ExtractParams, Point3, ReadParams, Recording, Scene, Zone, extract};
 use proptest::prelude::*;
 
-const FRAMES: usize = 600;
+#[path = "support/lab.rs"]
+mod lab;
+use lab::{raw_recording, rest_positions};
 
-fn rest_positions(scene: &Scene) -> Vec<(Object, Location, Point3)> {
-    // spread over the three surfaces, each at one of its levels
-    Object::ALL
-        .iter()
-        .enumerate()
-        .map(|(i, o)| {
-            let l = match o.kind() {
-                hirl_scene::ObjectKind::Plate => [Location::Table, Location::BigShelf][i % 2],
-                _ => Location::SURFACES[i % 3],
-            };
-            let f = scene.surface(l);
-            let (w, d) = f.footprint().half_extents();
-            let local = hirl_scene::Point::new(-w + 0.15 + 0.07 * (i % 4) as f64, -d + 0.15 + 0.03 * (i % 3) as f64);
-            let p = f.footprint().from_local(local);
-            let level = f.levels()[i % f.levels().len()];
-            (*o, l, Point3::new(p.x, p.y, level))
-        })
-        .collect()
-}
+const FRAMES: usize = 600;
 
 #[derive(Debug, Clone)]
 struct Flaw {
@@ -110,37 +91,7 @@ fn still_scene_is_read_as_still(flaws: &[Flaw], zone: usize, noise_seed: u64) ->
             t[0] = Some(Point3::new(0.0, 0.0, 0.0));
         }
     }
-    let names: Vec<String> = scene
-        .objects()
-        .iter()
-        .map(|o| o.body().to_owned())
-        .chain(std::iter::once("Hip".to_owned()))
-        .collect();
-    let raw = RawRecording {
-        format: SourceFormat::MotiveCsv {
-            version: "1.23".into(),
-            rotation: "Quaternion".into(),
-        },
-        take: None,
-        rate_hz: 120.0,
-        up: UpAxis::Y,
-        times: (0..FRAMES).map(|f| f as f64 / 120.0).collect(),
-        tracks: names
-            .iter()
-            .zip(&tracks)
-            .enumerate()
-            .map(|(i, (name, t))| RawTrack {
-                name: name.clone(),
-                kind: BodyKind::RigidBody,
-                column: 3 + 8 * i,
-                positions: t
-                    .iter()
-                    .map(|p| p.map(|p| scene.capture().from_scene(p, UpAxis::Y)))
-                    .collect(),
-            })
-            .collect(),
-        warnings: Vec::new(),
-    };
+    let raw = raw_recording(&scene, &tracks, 120.0);
     // an all-missing body was given one sample at the origin: skip those cases
     prop_assume!(tracks.iter().all(|t| t.iter().flatten().all(|p| p.z > 0.1)));
     let rec = Recording::from_raw(&scene, raw, &ReadParams::default()).unwrap();

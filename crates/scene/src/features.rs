@@ -474,4 +474,46 @@ mod tests {
         assert!(f.linear(&[1.0; 25]).unwrap().iter().all(|r| *r <= 0.0));
         assert!(f.linear(&[1.0; 3]).is_err());
     }
+
+    #[test]
+    fn the_linear_reward_weighs_every_feature_of_its_cell() {
+        let f = FeatureMaps::new(&Scene::lab());
+        let weights: Vec<f64> = (0..25).map(|j| 0.5 + 0.25 * j as f64).collect();
+        let r = f.linear(&weights).unwrap();
+        assert_eq!(r.len(), 10_000);
+        for id in [0, 1234, 5050, 9999] {
+            let row = f.row_of(StateId::new(id));
+            let expected: f64 = (0..25).map(|j| row[j] * (0.5 + 0.25 * j as f64)).sum();
+            assert!(
+                (r[id] - expected).abs() < 1e-12,
+                "cell {id}: {} against {expected}",
+                r[id]
+            );
+        }
+        // the constant map's weight alone is a cost of 1 per unit weight in every cell
+        let mut constant = vec![0.0; 25];
+        constant[24] = 3.0;
+        assert!(f.linear(&constant).unwrap().iter().all(|r| *r == -3.0));
+    }
+
+    #[test]
+    fn maps_are_normalised_to_minus_one_at_their_largest_and_zero_where_flat() {
+        assert_eq!(normalise(&[2.0, 3.0, 4.0, 2.5]), [0.0, -0.5, -1.0, -0.25]);
+        assert_eq!(normalise(&[-4.0, -2.0, 0.0]), [0.0, -0.5, -1.0]);
+        assert_eq!(normalise(&[5.0, 5.0, 5.0]), [0.0; 3], "a flat map");
+        assert_eq!(normalise(&[1.0, 1.0 + 1e-13]), [0.0; 2], "flat to within 10⁻¹²");
+        assert_eq!(normalise(&[0.0, f64::INFINITY]), [0.0; 2], "an infinite span");
+        assert_eq!(
+            normalise(&[1.0e308, 1.7e308]),
+            [0.0, -1.0],
+            "a finite span of huge values"
+        );
+        // without chairs, the chairs' maps are flat and become 0 everywhere
+        let mut r = Raster::new(&Scene::lab());
+        r.coverage[Attribute::Chairs as usize].fill(0.0);
+        let f = FeatureMaps::from_raster(&r);
+        for j in 4..8 {
+            assert!(f.map(j).iter().all(|v| *v == 0.0), "{}", f.names()[j]);
+        }
+    }
 }

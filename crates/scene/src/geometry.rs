@@ -220,6 +220,104 @@ mod tests {
         assert!((back.x - 0.3).abs() < 1e-12 && (back.y + 0.7).abs() < 1e-12);
     }
 
+    fn close(a: Point, b: Point) -> bool {
+        a.distance(b) < 1e-12
+    }
+
+    #[test]
+    fn points_measure_interpolate_and_project() {
+        let (a, b) = (Point::new(1.0, 2.0), Point::new(4.0, 6.0));
+        assert_eq!(a.distance(b), 5.0);
+        assert_eq!(b.distance(a), 5.0);
+        assert_eq!(a.lerp(b, 0.0), a);
+        assert_eq!(a.lerp(b, 1.0), b);
+        assert_eq!(a.lerp(b, 0.25), Point::new(1.75, 3.0));
+        assert_eq!(a.lerp(b, -1.0), Point::new(-2.0, -2.0), "past the start");
+        assert!(a.is_finite());
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(!Point::new(bad, 0.0).is_finite() && !Point::new(0.0, bad).is_finite());
+        }
+        let (p, q) = (Point3::new(1.0, 2.0, 3.0), Point3::new(3.0, 5.0, 9.0));
+        assert_eq!(p.plane(), Point::new(1.0, 2.0));
+        assert_eq!(p.distance(q), 7.0);
+        assert_eq!(q.distance(p), 7.0);
+        assert_eq!(p.lerp(q, 0.5), Point3::new(2.0, 3.5, 6.0));
+        assert_eq!(p.lerp(q, 0.0), p);
+        assert_eq!(p.lerp(q, 1.0), q);
+        assert_eq!(p.lerp(q, 2.0), Point3::new(5.0, 8.0, 15.0));
+    }
+
+    #[test]
+    fn a_rotated_footprint_has_its_sides_along_its_own_axes() {
+        let yaw = std::f64::consts::FRAC_PI_6;
+        let f = Footprint::new(Point::new(2.0, 1.0), 4.0, 2.0, yaw);
+        assert_eq!(
+            (f.center(), f.half_extents(), f.yaw()),
+            (Point::new(2.0, 1.0), (2.0, 1.0), yaw)
+        );
+        // the local x axis points along (cos 30°, sin 30°), the local y axis along (−sin, cos)
+        let (s, c) = yaw.sin_cos();
+        assert!(close(f.from_local(Point::new(1.0, 0.0)), Point::new(2.0 + c, 1.0 + s)));
+        assert!(close(f.from_local(Point::new(0.0, 1.0)), Point::new(2.0 - s, 1.0 + c)));
+        assert!(close(
+            f.to_local(Point::new(2.0 + 2.0 * c, 1.0 + 2.0 * s)),
+            Point::new(2.0, 0.0)
+        ));
+        assert!(close(f.to_local(Point::new(2.0 - s, 1.0 + c)), Point::new(0.0, 1.0)));
+        for p in [Point::new(0.3, -0.7), Point::new(5.0, 4.0)] {
+            assert!(close(f.to_local(f.from_local(p)), p));
+        }
+        // counter-clockwise from local (−w/2, −d/2)
+        let expected = [(-2.0, -1.0), (2.0, -1.0), (2.0, 1.0), (-2.0, 1.0)];
+        for (corner, (x, y)) in f.corners().iter().zip(expected) {
+            assert!(close(*corner, f.from_local(Point::new(x, y))), "{corner:?}");
+        }
+        // inside just within a side along its own axes, outside just beyond
+        for (x, y) in [(1.999, 0.0), (-1.999, 0.0), (0.0, 0.999), (0.0, -0.999), (1.999, 0.999)] {
+            assert!(f.contains(f.from_local(Point::new(x, y))), "({x}, {y})");
+        }
+        for (x, y) in [(2.001, 0.0), (-2.001, 0.0), (0.0, 1.001), (0.0, -1.001)] {
+            assert!(!f.contains(f.from_local(Point::new(x, y))), "({x}, {y})");
+        }
+        let axis = Footprint::new(Point::new(0.0, 0.0), 4.0, 2.0, 0.0);
+        assert!(axis.contains(Point::new(2.0, 1.0)), "the boundary belongs to it");
+        assert!(axis.contains(Point::new(-2.0, -1.0)));
+    }
+
+    #[test]
+    fn signed_distances_inflation_and_circles() {
+        let f = Footprint::new(Point::new(0.0, 0.0), 4.0, 2.0, std::f64::consts::FRAC_PI_2);
+        let at = |x: f64, y: f64| f.signed_distance(f.from_local(Point::new(x, y)));
+        assert!(
+            (at(0.0, 0.0) + 1.0).abs() < 1e-12,
+            "the nearer sides are 1 from the centre"
+        );
+        assert!((at(1.5, 0.0) + 0.5).abs() < 1e-12);
+        assert!((at(0.0, 0.75) + 0.25).abs() < 1e-12);
+        assert!((at(3.0, 0.0) - 1.0).abs() < 1e-12);
+        assert!((at(0.0, -3.0) - 2.0).abs() < 1e-12);
+        assert!((at(5.0, 5.0) - 5.0).abs() < 1e-12, "from the corner (2, 1): 3-4-5");
+        assert!(at(2.0, 0.5).abs() < 1e-12, "on a side");
+        let grown = f.inflate(0.5);
+        assert_eq!(
+            (grown.half_extents(), grown.center(), grown.yaw()),
+            ((2.5, 1.5), f.center(), f.yaw())
+        );
+        assert_eq!(f.inflate(-0.5).half_extents(), (1.5, 0.5));
+        assert_eq!(
+            f.inflate(-1.5).half_extents(),
+            (0.5, 0.0),
+            "shrunk no further than a line"
+        );
+        let circle = Circle {
+            center: Point::new(1.0, 1.0),
+            radius: 0.5,
+        };
+        assert!(circle.contains(Point::new(1.5, 1.0)), "on the circle");
+        assert!(circle.contains(Point::new(1.3, 1.3)));
+        assert!(!circle.contains(Point::new(1.4, 1.4)));
+    }
+
     #[test]
     fn segments_cross_only_the_interior() {
         let f = Footprint::new(Point::new(0.0, 0.0), 2.0, 2.0, 0.0);
@@ -238,5 +336,48 @@ mod tests {
             "from inside"
         );
         assert!(!f.segment_crosses(Point::new(-1.0, -1.0), Point::new(1.0, -1.0)));
+        assert!(
+            f.segment_crosses(Point::new(-0.5, 0.0), Point::new(0.5, 0.0)),
+            "wholly inside"
+        );
+        assert!(
+            f.segment_crosses(Point::new(0.0, -2.0), Point::new(0.0, 0.0)),
+            "ending inside"
+        );
+        assert!(
+            !f.segment_crosses(Point::new(2.0, -2.0), Point::new(2.0, 2.0)),
+            "beside it"
+        );
+        assert!(
+            !f.segment_crosses(Point::new(0.0, 1.5), Point::new(0.0, 3.0)),
+            "short of it"
+        );
+        assert!(
+            !f.segment_crosses(Point::new(-3.0, 0.0), Point::new(-1.5, 0.0)),
+            "short of it"
+        );
+        assert!(!f.segment_crosses(Point::new(0.0, -3.0), Point::new(0.0, -1.5)));
+        assert!(!f.segment_crosses(Point::new(1.5, 0.0), Point::new(3.0, 0.0)));
+        assert!(
+            f.segment_crosses(Point::new(0.5, 0.5), Point::new(0.5, 0.5)),
+            "a point inside"
+        );
+        assert!(
+            !f.segment_crosses(Point::new(1.5, 0.5), Point::new(1.5, 0.5)),
+            "a point outside"
+        );
+        assert!(
+            f.segment_crosses(Point::new(-2.0, 0.5), Point::new(0.5, -2.0)),
+            "across a corner"
+        );
+        assert!(
+            !f.segment_crosses(Point::new(-2.5, 0.5), Point::new(0.5, -2.5)),
+            "past a corner"
+        );
+        // a diamond: the square turned by 45°, its corners on the axes at √2
+        let d = Footprint::new(Point::new(0.0, 0.0), 2.0, 2.0, std::f64::consts::FRAC_PI_4);
+        assert!(d.segment_crosses(Point::new(-2.0, 1.3), Point::new(2.0, 1.3)));
+        assert!(!d.segment_crosses(Point::new(-2.0, 1.5), Point::new(2.0, 1.5)));
+        assert!(!d.segment_crosses(Point::new(1.0, 1.0), Point::new(2.0, 2.0)));
     }
 }

@@ -218,6 +218,131 @@ mod tests {
     }
 
     #[test]
+    fn sizes_are_checked_and_kept() {
+        let g = Grid::new(65_535, 2, 0.5).unwrap();
+        assert_eq!((g.nx(), g.ny(), g.cell_size(), g.n_cells()), (65_535, 2, 0.5, 131_070));
+        assert_eq!(Grid::new(1, 1, 1e-9).unwrap().n_cells(), 1);
+        for (nx, ny, field) in [
+            (0, 5, "grid columns"),
+            (5, 0, "grid rows"),
+            (65_536, 1, "grid columns"),
+            (1, 65_536, "grid rows"),
+        ] {
+            let e = Grid::new(nx, ny, 0.04).unwrap_err().to_string();
+            assert!(
+                e.contains(field) && e.contains("between 1 and 65535"),
+                "{nx} × {ny}: {e}"
+            );
+        }
+        for cell in [0.0, -0.04, f64::NAN, f64::INFINITY] {
+            let e = Grid::new(10, 10, cell).unwrap_err().to_string();
+            assert!(
+                e.contains("grid.cell_size") && e.contains("must be positive"),
+                "{cell}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn points_fall_in_the_cell_they_lie_in_and_off_grid_cells_are_refused() {
+        let g = Grid::new(10, 5, 0.5).unwrap();
+        assert_eq!(g.cell_at(Point::new(0.0, 0.0)), Some(Cell::new(0, 0)));
+        assert_eq!(g.cell_at(Point::new(4.999, 2.499)), Some(Cell::new(9, 4)));
+        assert_eq!(
+            g.cell_at(Point::new(1.0, 0.5)),
+            Some(Cell::new(2, 1)),
+            "a cell owns its lower edges"
+        );
+        for p in [
+            Point::new(5.0, 1.0),
+            Point::new(1.0, 2.5),
+            Point::new(1.0, -1e-12),
+            Point::new(f64::NAN, 1.0),
+            Point::new(1.0, f64::INFINITY),
+        ] {
+            assert_eq!(g.cell_at(p), None, "{p:?}");
+        }
+        assert_eq!(g.clamped_cell_at(Point::new(-3.0, 7.0)), Cell::new(0, 4));
+        assert_eq!(g.clamped_cell_at(Point::new(9.0, -0.1)), Cell::new(9, 0));
+        assert_eq!(g.clamped_cell_at(Point::new(2.2, 1.3)), Cell::new(4, 2));
+        assert_eq!(g.center(Cell::new(3, 1)), Point::new(1.75, 0.75));
+        assert!(g.contains(Cell::new(9, 4)));
+        assert!(!g.contains(Cell::new(10, 0)) && !g.contains(Cell::new(0, 5)));
+        assert_eq!(g.id(Cell::new(9, 4)), StateId::new(49));
+        assert_eq!(g.id(Cell::new(3, 1)), StateId::new(13));
+        let e = g.cell(StateId::new(50)).unwrap_err().to_string();
+        assert!(e.contains("50") && e.contains("grid cells"), "{e}");
+        assert_eq!(g.cell(StateId::new(49)).unwrap(), Cell::new(9, 4));
+        assert_eq!(g.cells().len(), 50);
+        assert!(
+            std::panic::catch_unwind(|| g.id(Cell::new(10, 0))).is_err(),
+            "a cell off the grid"
+        );
+    }
+
+    #[test]
+    fn adjacency_is_the_eight_neighbours_and_the_cell_itself() {
+        let c = Cell::new(5, 5);
+        for (x, y) in [(5, 5), (6, 5), (4, 4), (6, 6), (5, 4), (4, 6)] {
+            assert!(c.is_adjacent8(Cell::new(x, y)) && Cell::new(x, y).is_adjacent8(c));
+        }
+        for (x, y) in [(7, 5), (5, 3), (3, 3), (6, 7)] {
+            assert!(!c.is_adjacent8(Cell::new(x, y)) && !Cell::new(x, y).is_adjacent8(c));
+        }
+        let g = Grid::new(10, 5, 1.0).unwrap();
+        let around: Vec<(u16, u16)> = g.neighbors8(Cell::new(3, 2)).map(|c| (c.ix, c.iy)).collect();
+        assert_eq!(around, [(4, 2), (4, 3), (3, 3), (2, 3), (2, 2), (2, 1), (3, 1), (4, 1)]);
+        let corner: Vec<(u16, u16)> = g.neighbors8(Cell::new(9, 4)).map(|c| (c.ix, c.iy)).collect();
+        assert_eq!(corner, [(8, 4), (8, 3), (9, 3)]);
+        let origin: Vec<(u16, u16)> = g.neighbors8(Cell::new(0, 0)).map(|c| (c.ix, c.iy)).collect();
+        assert_eq!(origin, [(1, 0), (1, 1), (0, 1)]);
+        let row = Grid::new(3, 1, 1.0).unwrap();
+        assert_eq!(
+            row.neighbors8(Cell::new(1, 0)).collect::<Vec<_>>(),
+            [Cell::new(2, 0), Cell::new(0, 0)]
+        );
+    }
+
+    #[test]
+    fn lines_stay_within_half_a_cell_of_the_straight_line_in_every_direction() {
+        let g = Grid::new(20, 20, 1.0).unwrap();
+        let a = Cell::new(10, 10);
+        for (x, y) in [
+            (17, 13),
+            (13, 17),
+            (3, 13),
+            (7, 17),
+            (3, 7),
+            (7, 3),
+            (17, 7),
+            (13, 3),
+            (17, 10),
+            (10, 3),
+            (14, 14),
+        ] {
+            let b = Cell::new(x, y);
+            let l = g.line(a, b);
+            let (dx, dy) = (f64::from(x) - 10.0, f64::from(y) - 10.0);
+            assert_eq!((l[0], *l.last().unwrap()), (a, b));
+            assert_eq!(l.len() as f64, dx.abs().max(dy.abs()) + 1.0, "to {b:?}: {l:?}");
+            for c in &l {
+                let (cx, cy) = (f64::from(c.ix) - 10.0, f64::from(c.iy) - 10.0);
+                // along the longer axis every coordinate is taken once, the other within 0.5
+                let off = if dx.abs() >= dy.abs() {
+                    cy - dy * cx / dx
+                } else {
+                    cx - dx * cy / dy
+                };
+                assert!(off.abs() <= 0.5 + 1e-12, "to {b:?}: {c:?} is {off} off");
+            }
+            assert!(l.windows(2).all(|w| w[0].is_adjacent8(w[1]) && w[0] != w[1]));
+            let mut back = g.line(b, a);
+            back.reverse();
+            assert_eq!(back.len(), l.len());
+        }
+    }
+
+    #[test]
     fn neighbours_and_lines_are_8_connected() {
         let g = Grid::new(10, 5, 1.0).unwrap();
         assert_eq!(g.neighbors8(Cell::new(0, 0)).count(), 3);

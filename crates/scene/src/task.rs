@@ -336,6 +336,21 @@ mod tests {
         assert!(Task::from_number(0).is_err());
         assert!(Task::from_number(17).is_err());
         assert!("x".parse::<Task>().is_err());
+        for (text, number) in [
+            ("x", -1),
+            ("", -1),
+            ("2.5", -1),
+            ("0", 0),
+            ("17", 17),
+            ("300", 300),
+            ("-3", -3),
+        ] {
+            assert!(
+                matches!(text.parse::<Task>(), Err(SceneError::UnknownTask { number: n }) if n == number),
+                "{text:?}"
+            );
+        }
+        assert_eq!(" 7 ".parse::<Task>().unwrap(), Task::CupsToSmallShelf);
         assert_eq!(Task::TableForOne.description(), "setting table for one person");
         assert_eq!(Task::PlatesToBigShelf.description(), "place all plates on big shelf");
     }
@@ -379,6 +394,17 @@ mod tests {
                 .iter()
                 .all(|s| s.count(Location::BigShelf) >= 2)
         );
+        // a count goal fixes the table and leaves the rest to either shelf, in any zone
+        let one = Task::TableForOne.goal().branch_states(ObjectKind::Cup);
+        assert_eq!(
+            one.len(),
+            4 * 4,
+            "1 cup on the table, 0 to 3 of the other 3 on the big shelf"
+        );
+        assert!(one.iter().all(|s| s.count(Location::Table) == 1));
+        let clear = Task::ClearTable.goal().branch_states(ObjectKind::JugBowl);
+        assert_eq!(clear.len(), 3 * 4);
+        assert!(clear.iter().all(|s| s.count(Location::Table) == 0));
         assert_eq!(Task::ClearTable.goal().h1_states()[0].values(), [0, 4, 0, 4, 0, 2]);
         assert_eq!(Task::TableForFour.goal().h1_states()[0].values(), [4, 0, 4, 0, 1, 1]);
     }
@@ -398,6 +424,29 @@ mod tests {
             let listed: std::collections::BTreeSet<H1State> = g.h1_states().into_iter().collect();
             assert_eq!(projected, listed, "task {task}");
         }
+    }
+
+    #[test]
+    fn placements_say_where_each_named_object_must_be() {
+        use Color::*;
+        for task in &Task::ALL[..5] {
+            assert!(Object::ALL.iter().all(|o| task.goal().required_location(*o).is_none()));
+        }
+        let g = Task::BlueGreenToBigShelf.goal();
+        for o in Object::ALL {
+            let named = [
+                Object::Cup(Blue),
+                Object::Cup(Green),
+                Object::Plate(Blue),
+                Object::Plate(Green),
+            ]
+            .contains(&o);
+            assert_eq!(g.required_location(o), named.then_some(Location::BigShelf), "{o}");
+        }
+        let g = Task::JugBowlToSmallShelf.goal();
+        assert_eq!(g.required_location(Object::Jug), Some(Location::SmallShelf));
+        assert_eq!(g.required_location(Object::Bowl), Some(Location::SmallShelf));
+        assert_eq!(g.required_location(Object::Cup(Red)), None);
     }
 
     #[test]

@@ -689,39 +689,42 @@ mod tests {
         assert_eq!(s.len(), 50);
     }
 
+    /// The world state the tests start from, nothing held.
+    fn start() -> WorldState {
+        "2,2,2,2,1,1,1,1,1,1,2".parse().unwrap()
+    }
+
+    const CUP: Object = Object::Cup(crate::Color::Blue);
+
+    fn grasp(frame: usize, object: Object, from: Location) -> Event {
+        Event {
+            frame,
+            kind: EventKind::Grasp { object, from },
+        }
+    }
+
+    fn release(frame: usize, object: Object, to: Location) -> Event {
+        Event {
+            frame,
+            kind: EventKind::Release { object, to },
+        }
+    }
+
+    fn walk(frame: usize, from: Zone, to: Zone) -> Event {
+        Event {
+            frame,
+            kind: EventKind::Zone { from, to },
+        }
+    }
+
     #[test]
     fn world_states_follow_events() {
-        let s0: WorldState = "2,2,2,2,1,1,1,1,1,1,2".parse().unwrap();
-        let cup = Object::Cup(crate::Color::Blue);
+        let s0 = start();
         let ev = [
-            Event {
-                frame: 10,
-                kind: EventKind::Grasp {
-                    object: cup,
-                    from: Location::SmallShelf,
-                },
-            },
-            Event {
-                frame: 20,
-                kind: EventKind::Zone {
-                    from: Zone::SmallShelf,
-                    to: Zone::Away,
-                },
-            },
-            Event {
-                frame: 40,
-                kind: EventKind::Zone {
-                    from: Zone::Away,
-                    to: Zone::Table,
-                },
-            },
-            Event {
-                frame: 50,
-                kind: EventKind::Release {
-                    object: cup,
-                    to: Location::Table,
-                },
-            },
+            grasp(10, CUP, Location::SmallShelf),
+            walk(20, Zone::SmallShelf, Zone::Away),
+            walk(40, Zone::Away, Zone::Table),
+            release(50, CUP, Location::Table),
         ];
         let ws = world_states_from_events(s0, &ev, 100).unwrap();
         assert_eq!(ws.len(), 5);
@@ -744,16 +747,7 @@ mod tests {
                 "[1,0,3,0,0]"
             ]
         );
-        let two = [
-            ev[0],
-            Event {
-                frame: 12,
-                kind: EventKind::Grasp {
-                    object: Object::Jug,
-                    from: Location::BigShelf,
-                },
-            },
-        ];
+        let two = [ev[0], grasp(12, Object::Jug, Location::BigShelf)];
         let e = world_states_from_events(s0, &two, 100).unwrap_err().to_string();
         assert!(
             e.contains("frame 12") && e.contains("cup_blue") && e.contains("jug"),
@@ -763,91 +757,32 @@ mod tests {
 
     #[test]
     fn within_a_frame_a_release_comes_before_a_zone_change_and_a_grasp() {
-        let cup = Object::Cup(crate::Color::Blue);
-        let grasp = Event {
-            frame: 10,
-            kind: EventKind::Grasp {
-                object: Object::Jug,
-                from: Location::BigShelf,
-            },
-        };
-        let zone = Event {
-            frame: 10,
-            kind: EventKind::Zone {
-                from: Zone::Table,
-                to: Zone::BigShelf,
-            },
-        };
-        let release = Event {
-            frame: 10,
-            kind: EventKind::Release {
-                object: cup,
-                to: Location::Table,
-            },
-        };
-        let earlier = Event { frame: 9, ..grasp };
-        let mut events = [grasp, zone, earlier, release];
+        let take = grasp(10, Object::Jug, Location::BigShelf);
+        let arrive = walk(10, Zone::Table, Zone::BigShelf);
+        let put = release(10, CUP, Location::Table);
+        let earlier = Event { frame: 9, ..take };
+        let mut events = [take, arrive, earlier, put];
         sort_events(&mut events);
-        assert_eq!(events, [earlier, release, zone, grasp]);
-        let mut events = [zone, grasp, release];
+        assert_eq!(events, [earlier, put, arrive, take]);
+        let mut events = [arrive, take, put];
         sort_events(&mut events);
-        assert_eq!(events, [release, zone, grasp]);
+        assert_eq!(events, [put, arrive, take]);
         // with the cup in hand, it is put down in the frame the jug is taken
-        let s0: WorldState = "2,2,2,2,1,1,1,1,1,1,2".parse().unwrap();
-        let take_cup = Event {
-            frame: 5,
-            kind: EventKind::Grasp {
-                object: cup,
-                from: Location::SmallShelf,
-            },
-        };
-        let held = world_states_from_events(s0, &[take_cup], 100).unwrap()[1].value;
-        assert!(world_states_from_events(held, &[grasp, release], 100).is_err());
-        let ws = world_states_from_events(held, &[release, grasp], 100).unwrap();
+        let held = world_states_from_events(start(), &[grasp(5, CUP, Location::SmallShelf)], 100).unwrap()[1].value;
+        assert!(world_states_from_events(held, &[take, put], 100).is_err());
+        let ws = world_states_from_events(held, &[put, take], 100).unwrap();
         assert_eq!(ws.last().unwrap().start, 10);
     }
 
     #[test]
     fn a_second_carry_starts_its_segment_at_the_first_release() {
-        let s0: WorldState = "2,2,2,2,1,1,1,1,1,1,2".parse().unwrap();
-        let cup = Object::Cup(crate::Color::Blue);
-        let at = |frame, kind| Event { frame, kind };
+        let s0 = start();
         let ev = [
-            at(
-                10,
-                EventKind::Grasp {
-                    object: cup,
-                    from: Location::SmallShelf,
-                },
-            ),
-            at(
-                20,
-                EventKind::Release {
-                    object: cup,
-                    to: Location::Table,
-                },
-            ),
-            at(
-                30,
-                EventKind::Zone {
-                    from: Zone::Table,
-                    to: Zone::BigShelf,
-                },
-            ),
-            at(
-                40,
-                EventKind::Grasp {
-                    object: Object::Jug,
-                    from: Location::BigShelf,
-                },
-            ),
-            at(
-                50,
-                EventKind::Release {
-                    object: Object::Jug,
-                    to: Location::Table,
-                },
-            ),
+            grasp(10, CUP, Location::SmallShelf),
+            release(20, CUP, Location::Table),
+            walk(30, Zone::Table, Zone::BigShelf),
+            grasp(40, Object::Jug, Location::BigShelf),
+            release(50, Object::Jug, Location::Table),
         ];
         let ws = world_states_from_events(s0, &ev, 100).unwrap();
         let seg = branch_segments(&ws, &ev);

@@ -290,12 +290,13 @@ mod tests {
             assert!(!c.is_adjacent8(Cell::new(x, y)) && !Cell::new(x, y).is_adjacent8(c));
         }
         let g = Grid::new(10, 5, 1.0).unwrap();
-        let around: Vec<(u16, u16)> = g.neighbors8(Cell::new(3, 2)).map(|c| (c.ix, c.iy)).collect();
-        assert_eq!(around, [(4, 2), (4, 3), (3, 3), (2, 3), (2, 2), (2, 1), (3, 1), (4, 1)]);
-        let corner: Vec<(u16, u16)> = g.neighbors8(Cell::new(9, 4)).map(|c| (c.ix, c.iy)).collect();
-        assert_eq!(corner, [(8, 4), (8, 3), (9, 3)]);
-        let origin: Vec<(u16, u16)> = g.neighbors8(Cell::new(0, 0)).map(|c| (c.ix, c.iy)).collect();
-        assert_eq!(origin, [(1, 0), (1, 1), (0, 1)]);
+        let around = |ix, iy| -> Vec<(u16, u16)> { g.neighbors8(Cell::new(ix, iy)).map(|c| (c.ix, c.iy)).collect() };
+        assert_eq!(
+            around(3, 2),
+            [(4, 2), (4, 3), (3, 3), (2, 3), (2, 2), (2, 1), (3, 1), (4, 1)]
+        );
+        assert_eq!(around(9, 4), [(8, 4), (8, 3), (9, 3)]);
+        assert_eq!(around(0, 0), [(1, 0), (1, 1), (0, 1)]);
         let row = Grid::new(3, 1, 1.0).unwrap();
         assert_eq!(
             row.neighbors8(Cell::new(1, 0)).collect::<Vec<_>>(),

@@ -66,6 +66,13 @@ fn lift(track: &mut [Point3], lift: usize, step: f64, frames: usize) {
     }
 }
 
+/// Moves a track 1 cm up and down by turns from frame `from` on: never at rest.
+fn swing(track: &mut [Point3], from: usize) {
+    for (k, p) in track.iter_mut().enumerate().skip(from) {
+        p.z += if k % 2 == 0 { 0.01 } else { -0.01 };
+    }
+}
+
 #[test]
 fn a_lifted_object_put_back_is_grasped_where_it_left_its_place_and_released_where_it_settled() {
     let scene = Scene::lab();
@@ -141,9 +148,7 @@ fn an_object_in_the_air_at_the_first_frame_is_held_when_the_person_is_near_and_a
         "{e}"
     );
     // far and moving: still neither, not an object carried away
-    for (k, p) in tracks[0].iter_mut().enumerate() {
-        p.z += if k % 2 == 0 { 0.01 } else { -0.01 };
-    }
+    swing(&mut tracks[0], 0);
     let e = read(&scene, &tracks).unwrap_err();
     assert!(matches!(&e, SceneError::OffSurface { frame: 0, .. }), "{e}");
     // two objects in the air near the person
@@ -194,9 +199,7 @@ fn a_held_object_left_behind_is_an_error_off_a_surface_or_moving() {
         "{e} (first frame beyond 1.5 m: {first_far})"
     );
     // swinging 1 cm up and down: it moves without the person
-    for (k, p) in tracks[0].iter_mut().enumerate().skip(150) {
-        p.z += if k % 2 == 0 { 0.01 } else { -0.01 };
-    }
+    swing(&mut tracks[0], 150);
     let e = read(&scene, &tracks).unwrap_err();
     assert!(
         matches!(&e, SceneError::MovedWithoutPerson { frame, body: b, distance }

@@ -274,7 +274,53 @@ impl Graph {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hirl_mdp::{DeterministicMdp, FiniteMdp};
+    use hirl_mdp::{DeterministicMdp, FiniteMdp, Transition};
+
+    /// One action per state with its outcomes listed as given, duplicates and all (the
+    /// stored models merge them before compilation can see them).
+    struct Listed(Vec<Vec<Transition>>);
+
+    impl Mdp for Listed {
+        fn n_states(&self) -> usize {
+            self.0.len()
+        }
+        fn n_actions(&self) -> usize {
+            1
+        }
+        fn is_terminal(&self, _s: StateId) -> bool {
+            false
+        }
+        fn is_available(&self, _s: StateId, _a: ActionId) -> bool {
+            true
+        }
+        fn transitions(&self, s: StateId, _a: ActionId) -> impl Iterator<Item = Transition> + '_ {
+            self.0[s.index()].iter().copied()
+        }
+        fn initial_distribution(&self) -> Vec<(StateId, f64)> {
+            vec![(StateId(0), 1.0)]
+        }
+    }
+
+    fn to(next: u32, prob: f64, done: bool) -> Transition {
+        Transition {
+            next: StateId(next),
+            prob,
+            reward: 0.0,
+            done,
+        }
+    }
+
+    fn stay(s: u32) -> Vec<Transition> {
+        vec![to(s, 1.0, false)]
+    }
+
+    /// The outcomes of state `s`'s one action as `(successor, named state, probability)`.
+    fn rows(d: &Dynamics, s: usize) -> Vec<(u32, u32, f64)> {
+        let k = d.slots(s).start;
+        d.outcomes(k)
+            .map(|j| (d.row_next[j], d.row_named[j], d.row_prob[j]))
+            .collect()
+    }
 
     #[test]
     fn compiles_outcomes_and_merges_state_edges() {
@@ -309,6 +355,58 @@ mod tests {
             let g = Graph::build(&d, kind);
             assert!(g.out_shape.is_some() && g.inc_shape.is_some(), "{kind:?}");
         }
+    }
+
+    #[test]
+    fn outcomes_to_one_successor_merge_and_those_that_end_differently_do_not() {
+        let m = Listed(vec![
+            // 0.3 + 0.7 to state 1: one certain outcome
+            vec![to(1, 0.3, false), to(1, 0.7, false)],
+            // ending in 0, ending in 1 and going on to 1: three outcomes, the two to the
+            // sink told apart by the state they name
+            vec![
+                to(1, 0.25, false),
+                to(0, 0.5, true),
+                to(1, 0.125, true),
+                to(0, 0.125, true),
+            ],
+        ]);
+        let d = Dynamics::compile(&m);
+        assert_eq!(rows(&d, 0), vec![(1, 1, 1.0)]);
+        assert_eq!(rows(&d, 1), vec![(1, 1, 0.25), (2, 0, 0.625), (2, 1, 0.125)]);
+        assert!(!d.deterministic && d.has_done);
+        let merged_only = Listed(vec![vec![to(1, 0.5, false), to(1, 0.5, false)], stay(1)]);
+        let d = Dynamics::compile(&merged_only);
+        assert!(
+            d.deterministic && !d.has_done,
+            "two halves to one successor are certain"
+        );
+        assert!(d.is_self_absorbing(1) && !d.is_self_absorbing(0));
+    }
+
+    #[test]
+    fn an_outcome_is_certain_only_within_1e_12_of_one() {
+        // 1e-13 is dropped, and what is left is within 1e-12 of certain
+        let d = Dynamics::compile(&Listed(vec![
+            vec![to(0, 1.0 - 1e-13, false), to(1, 1e-13, false)],
+            stay(1),
+        ]));
+        assert_eq!(rows(&d, 0), vec![(0, 0, 1.0 - 1e-13)]);
+        assert!(d.deterministic);
+        // a second outcome just above the threshold keeps the action stochastic, however
+        // near certain the first one is
+        let d = Dynamics::compile(&Listed(vec![
+            vec![to(0, 1.0 - 0.9e-12, false), to(1, 2e-12, false)],
+            stay(1),
+        ]));
+        assert_eq!(rows(&d, 0).len(), 2);
+        assert!(!d.deterministic);
+        // ten dropped outcomes leave one that is 5e-12 short of certain: not certain
+        let mut many = vec![to(0, 1.0 - 5e-12, false)];
+        many.extend((0..10).map(|_| to(1, 5e-13, false)));
+        let d = Dynamics::compile(&Listed(vec![many, stay(1)]));
+        assert_eq!(rows(&d, 0), vec![(0, 0, 1.0 - 5e-12)]);
+        assert!(!d.deterministic);
     }
 
     #[test]

@@ -9,7 +9,7 @@
 
 use crate::error::{MaxEntError, Result};
 use crate::features::Features;
-use hirl_mdp::{ActionId, Mdp, StateId, Transition, rng_stream};
+use hirl_mdp::{ActionId, Mdp, MdpError, StateId, Transition, rng_stream};
 use rand::RngExt;
 use std::collections::VecDeque;
 
@@ -80,14 +80,14 @@ impl Grid8 {
         Ok(self)
     }
 
-    fn check_cell(&self, s: StateId) -> Result<()> {
+    fn check_cell(&self, field: &'static str, s: StateId) -> Result<()> {
         if s.index() >= self.blocked.len() {
-            return Err(MaxEntError::DemoStateOutOfRange {
-                demo: 0,
-                position: 0,
+            return Err(MdpError::StateOutOfRangeIn {
+                field,
                 state: u64::from(s.0),
                 n_states: self.blocked.len(),
-            });
+            }
+            .into());
         }
         Ok(())
     }
@@ -95,9 +95,9 @@ impl Grid8 {
     /// Makes `s` absorbing: every move stays there.
     ///
     /// # Errors
-    /// A cell out of range.
+    /// [`MdpError::StateOutOfRangeIn`] (field `absorbing`) for a cell out of range.
     pub fn with_absorbing(mut self, s: StateId) -> Result<Self> {
-        self.check_cell(s)?;
+        self.check_cell("absorbing", s)?;
         self.absorbing[s.index()] = true;
         Ok(self)
     }
@@ -105,9 +105,9 @@ impl Grid8 {
     /// Makes `s` terminal: the episode ends there.
     ///
     /// # Errors
-    /// A cell out of range.
+    /// [`MdpError::StateOutOfRangeIn`] (field `terminal`) for a cell out of range.
     pub fn with_terminal(mut self, s: StateId) -> Result<Self> {
-        self.check_cell(s)?;
+        self.check_cell("terminal", s)?;
         self.terminal[s.index()] = true;
         Ok(self)
     }
@@ -339,6 +339,109 @@ mod tests {
         assert_eq!(path.len(), 4, "around the obstacle: {path:?}");
         assert!(Grid8::new(0, 3).is_err());
         assert!(Grid8::new(2, 2).unwrap().with_obstacles(vec![false; 3]).is_err());
+    }
+
+    #[test]
+    fn cells_sizes_and_out_of_range_cells() {
+        let g = Grid8::new(4, 3).unwrap();
+        assert_eq!((g.width(), g.height(), g.n_states()), (4, 3, 12));
+        assert_eq!(g.cell(StateId(6)), (1, 2));
+        assert_eq!(g.cell(StateId(11)), (2, 3));
+        for (r, c) in (0..3).flat_map(|r| (0..4).map(move |c| (r, c))) {
+            assert_eq!(g.cell(StateId::new(r * 4 + c)), (r, c));
+        }
+        let err = g.clone().with_absorbing(StateId(12)).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "absorbing: state 12 is out of range: the MDP has 12 states"
+        );
+        let err = g.clone().with_terminal(StateId(40)).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "terminal: state 40 is out of range: the MDP has 12 states"
+        );
+        assert!(
+            g.clone()
+                .with_absorbing(StateId(11))
+                .unwrap()
+                .with_terminal(StateId(11))
+                .is_ok()
+        );
+        assert_eq!(g.shortest_path(StateId(12), StateId(0)), None, "from out of range");
+        assert_eq!(g.shortest_path(StateId(0), StateId(12)), None, "to out of range");
+        assert_eq!(g.shortest_path(StateId(5), StateId(5)), Some(vec![StateId(5)]));
+    }
+
+    #[test]
+    fn episodes_start_uniformly_on_free_cells_else_on_the_obstacles() {
+        // 3 × 2: cell 1 an obstacle, cell 5 terminal
+        let g = Grid8::new(3, 2)
+            .unwrap()
+            .with_obstacles(vec![false, true, false, false, false, false])
+            .unwrap()
+            .with_terminal(StateId(5))
+            .unwrap();
+        let expect: Vec<(StateId, f64)> = [0, 2, 3, 4].iter().map(|&s| (StateId(s), 0.25)).collect();
+        assert_eq!(g.initial_distribution(), expect);
+        // no free cell but the terminal one: the obstacles (never the terminal cell)
+        let walled = Grid8::new(3, 1)
+            .unwrap()
+            .with_obstacles(vec![true, true, false])
+            .unwrap()
+            .with_terminal(StateId(2))
+            .unwrap();
+        assert_eq!(
+            walled.initial_distribution(),
+            vec![(StateId(0), 0.5), (StateId(1), 0.5)]
+        );
+        check_model(&walled).unwrap();
+    }
+
+    #[test]
+    fn blob_masks_take_their_quantile_and_features_their_distances() {
+        // 12 × 10 = 120 cells: class 0 keeps the cells above its 0.88 quantile (sorted
+        // index 105: 14 cells), the others above 0.92 (index 110: 9 cells)
+        let (width, height, sigma2) = (12, 10, [3.0, 10.0]);
+        let (f, masks) = blob_features(width, height, 3, &sigma2, 5).unwrap();
+        let counts: Vec<usize> = masks.iter().map(|m| m.iter().filter(|&&b| b).count()).collect();
+        assert_eq!(counts, vec![14, 9, 9]);
+        // each feature from the distance to the class's nearest cell, in row and column
+        for (r, c) in (0..height).flat_map(|r| (0..width).map(move |c| (r, c))) {
+            let row = f.state_row(StateId::new(r * width + c));
+            for (class, mask) in masks.iter().enumerate() {
+                let d2 = (0..height)
+                    .flat_map(|a| (0..width).map(move |b| (a, b)))
+                    .filter(|&(a, b)| mask[a * width + b])
+                    .map(|(a, b)| (a.abs_diff(r).pow(2) + b.abs_diff(c).pow(2)) as f64)
+                    .fold(f64::INFINITY, f64::min);
+                for (j, s2) in sigma2.iter().enumerate() {
+                    let want = -(-d2 / s2).exp();
+                    assert!((row[class * 2 + j] - want).abs() < 1e-15, "({r}, {c}) class {class}");
+                }
+            }
+            assert_eq!(row[6], -1.0);
+        }
+    }
+
+    #[test]
+    fn box_blur_averages_the_window_clamped_at_the_edges() {
+        assert_eq!(box_blur(&[0.0, 3.0, 6.0], 3, 1, 1), vec![1.5, 3.0, 4.5], "along a row");
+        assert_eq!(
+            box_blur(&[0.0, 3.0, 6.0], 1, 3, 1),
+            vec![1.5, 3.0, 4.5],
+            "down a column"
+        );
+        let mut spike = vec![0.0; 9];
+        spike[4] = 9.0;
+        let corner_edge = [2.25, 1.5, 2.25];
+        let middle = [1.5, 1.0, 1.5];
+        let blurred = box_blur(&spike, 3, 3, 1);
+        assert_eq!(blurred, [corner_edge, middle, corner_edge].concat());
+        assert_eq!(box_blur(&spike, 3, 3, 0), spike, "radius 0 keeps the field");
+        assert!(
+            box_blur(&spike, 3, 3, 5).iter().all(|&v| v == 1.0),
+            "a window wider than the grid"
+        );
     }
 
     #[test]

@@ -504,6 +504,37 @@ fn a_terminal_goal_with_step_costs_becomes_stationary_and_reuse_is_exact() {
 }
 
 #[test]
+fn stationarity_is_looked_for_only_while_steps_remain() {
+    // the setting of the test above, in log space, whose backward pass computes every
+    // state at every step whatever the horizon: found stationary at k steps to go with a
+    // horizon of 200, it is found so at k with a horizon of k + 1, and not at all with a
+    // horizon of k (no step is left to take over)
+    let side = 20;
+    let (features, masks) = blob_features(side, side, 2, &[3.0], 5).unwrap();
+    let grid = Grid8::new(side, side)
+        .unwrap()
+        .with_obstacles(masks[0].clone())
+        .unwrap();
+    let free: Vec<StateId> = StateId::all(side * side).filter(|&s| !grid.is_blocked(s)).collect();
+    let goal = free[free.len() - 1];
+    let demos: Vec<Demonstration> = free[..5]
+        .iter()
+        .filter_map(|&s| grid.shortest_path(s, goal))
+        .map(|p| Demonstration::new(p).unwrap().toward_last())
+        .collect();
+    let theta = vec![3.0; features.n_features()];
+    let stationary_at = |horizon: usize| {
+        let params = MaxEntParams::new(horizon).kernel(Kernel::LogSpace);
+        let problem = MaxEntProblem::new(&grid, &features, &demos, &params).unwrap();
+        problem.evaluate(&theta).unwrap().stationary_at[0]
+    };
+    let k = stationary_at(200).expect("stationary within 200 steps");
+    assert!(k > demos.iter().map(|d| d.states().len()).max().unwrap(), "k = {k}");
+    assert_eq!(stationary_at(k + 1), Some(k));
+    assert_eq!(stationary_at(k), None);
+}
+
+#[test]
 fn expected_features_from_a_start_match_the_evaluation() {
     let g = Grid8::new(6, 5).unwrap().with_absorbing(StateId(29)).unwrap();
     let (features, _) = blob_features(6, 5, 2, &[3.0], 9).unwrap();

@@ -108,3 +108,35 @@ pub(crate) fn log_sum_exp(xs: &[f64]) -> f64 {
 pub(crate) fn increments_agree(a: f64, b: f64, value: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + value.abs())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn log_sum_exp_of_empty_infinite_and_far_apart_values() {
+        assert_eq!(log_sum_exp(&[]), f64::NEG_INFINITY);
+        assert_eq!(log_sum_exp(&[f64::NEG_INFINITY, f64::NEG_INFINITY]), f64::NEG_INFINITY);
+        assert_eq!(log_sum_exp(&[f64::NEG_INFINITY, 3.5]), 3.5);
+        assert!((log_sum_exp(&[0.0, 0.0]) - std::f64::consts::LN_2).abs() < 1e-15);
+        // no overflow at 1000 nats: the largest is taken out first
+        assert!((log_sum_exp(&[1000.0, 1000.0 + 2f64.ln()]) - (1000.0 + 3f64.ln())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn increments_agree_within_a_tolerance_relative_to_one_plus_the_value() {
+        let tol = 1e-9;
+        // a difference of 1.5e-9: within 1e-9 · (1 + 1), not within 1e-9 · (1 + 0)
+        assert!(increments_agree(1.0, 1.0 + 1.5e-9, 1.0, tol));
+        assert!(
+            increments_agree(1.0, 1.0 + 1.5e-9, -1.0, tol),
+            "the size of the value counts"
+        );
+        assert!(!increments_agree(1.0, 1.0 + 1.5e-9, 0.0, tol));
+        assert!(increments_agree(2.0, 2.0 - 0.5e-9, 0.0, tol));
+        assert!(
+            increments_agree(5.0, 5.0, 0.0, 0.0),
+            "equal increments agree at tolerance 0"
+        );
+    }
+}

@@ -219,7 +219,7 @@ mod tests {
     use super::*;
 
     /// A 4 × 5 grid with 4-neighbour links (weights from the link index), the last node a
-    /// sink linked from corner 0.
+    /// sink linked from corner 0 and from node 13.
     fn grid() -> (Vec<u32>, Vec<Link>) {
         let (r, c) = (4usize, 5usize);
         let mut starts = vec![0u32];
@@ -239,7 +239,7 @@ mod tests {
             if j + 1 < c {
                 next.push(s + 1);
             }
-            if s == 0 {
+            if s == 0 || s == 13 {
                 next.push(r * c);
             }
             for t in next {
@@ -265,7 +265,7 @@ mod tests {
         let shape = Shape::new(&starts, &nodes).expect("a grid is a stencil");
         assert_eq!(shape.offsets, vec![-5, -1, 0, 1, 5]);
         let st = Stencil::new(&shape, &starts, &links);
-        assert_eq!(st.aside.len(), 1, "the corner's link to the sink");
+        assert_eq!(st.aside.len(), 2, "the links to the sink");
         let n = starts.len() - 1;
         let xs: Vec<f64> = (0..n + 3).map(|i| 0.5 + (i as f64).sin().abs()).collect();
         let direct: Vec<f64> = (0..n)
@@ -284,6 +284,58 @@ mod tests {
             for s in 0..n {
                 assert!((got[s] - direct[s]).abs() <= 1e-12 * direct[s], "node {s}, run {run}");
             }
+        }
+        // an empty run before links of negative offset reads nothing
+        st.sum(0, &mut [], &xs);
+    }
+
+    #[test]
+    fn stencils_of_one_to_six_offsets_sum_exactly_up_to_the_end_of_the_values() {
+        // a chain of nodes, each linked to `s + o` for every offset `o` that stays on the
+        // chain, in increasing offset order (the stencil's order, so the sums agree bit for
+        // bit); the values hold exactly the nodes, so the runs at either end miss terms
+        // that the nodes in the middle have. 1, 2, 3, 4 and 6 offsets take every group
+        // size of the fused sum (6 = 5 + 1), and `[0, 1]` is one-sided.
+        let n = 12usize;
+        for offsets in [
+            vec![0],
+            vec![0, 1],
+            vec![-1, 0, 1],
+            vec![-1, 0, 1, 2],
+            vec![-2, -1, 0, 1, 2, 3],
+        ] {
+            let mut starts = vec![0u32];
+            let mut links = Vec::new();
+            for s in 0..n as isize {
+                for t in offsets.iter().map(|o| s + o).filter(|t| (0..n as isize).contains(t)) {
+                    links.push(Link {
+                        w: 1.0 + links.len() as f64 / 3.0,
+                        node: t as u32,
+                    });
+                }
+                starts.push(links.len() as u32);
+            }
+            let nodes: Vec<u32> = links.iter().map(|l| l.node).collect();
+            let shape = Shape::new(&starts, &nodes).expect("a chain is a stencil");
+            assert_eq!(shape.offsets, offsets);
+            let st = Stencil::new(&shape, &starts, &links);
+            assert!(st.aside.is_empty());
+            let xs: Vec<f64> = (0..n).map(|i| 2.0 + (i as f64).sqrt()).collect();
+            let direct: Vec<f64> = (0..n)
+                .map(|s| {
+                    let row = &links[starts[s] as usize..starts[s + 1] as usize];
+                    row.iter().map(|l| l.w * xs[l.node as usize]).sum()
+                })
+                .collect();
+            for run in [1, 5, n] {
+                let mut got = vec![f64::NAN; n];
+                for (k, part) in got.chunks_mut(run).enumerate() {
+                    st.sum(k * run, part, &xs);
+                }
+                assert_eq!(got, direct, "offsets {offsets:?}, run {run}");
+            }
+            // an empty run at the end writes nothing
+            st.sum(n, &mut [], &xs);
         }
     }
 

@@ -448,23 +448,23 @@ fn results_do_not_depend_on_the_number_of_threads() {
         })
         .collect();
     assert!(demos.len() >= 2);
-    let params = MaxEntParams::new(150);
-    let problem = MaxEntProblem::new(&grid, &features, &demos, &params).unwrap();
-    assert!(problem.uses_fast_kernel());
     let theta = vec![0.8; features.n_features()];
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| problem.evaluate(&theta).unwrap())
-    };
-    let one = run(1);
-    assert!(
-        one.extended_range.iter().all(|&x| !x),
-        "the plain-double path, in parallel"
-    );
-    let two = run(2);
-    let three = run(3);
-    assert_eq!(one, two);
-    assert_eq!(one, three);
+    // the plain-double path, and the extended-range one
+    for (kernel, extended) in [(Kernel::Auto, false), (Kernel::Extended, true)] {
+        let params = MaxEntParams::new(150).kernel(kernel);
+        let problem = MaxEntProblem::new(&grid, &features, &demos, &params).unwrap();
+        assert!(problem.uses_fast_kernel());
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| problem.evaluate(&theta).unwrap())
+        };
+        let one = run(1);
+        assert!(one.extended_range.iter().all(|&x| x == extended), "{kernel:?}");
+        let two = run(2);
+        let three = run(3);
+        assert_eq!(one, two, "{kernel:?}");
+        assert_eq!(one, three, "{kernel:?}");
+    }
 }
 
 #[test]
@@ -487,7 +487,7 @@ fn a_terminal_goal_with_step_costs_becomes_stationary_and_reuse_is_exact() {
     let theta = vec![3.0; features.n_features()];
     let on = MaxEntParams::new(200);
     let off = MaxEntParams::new(200).stationarity_tolerance(-1.0);
-    for kernel in [Kernel::Auto, Kernel::LogSpace] {
+    for kernel in [Kernel::Auto, Kernel::Extended, Kernel::LogSpace] {
         let a = MaxEntProblem::new(&grid, &features, &demos, &on.clone().kernel(kernel))
             .unwrap()
             .evaluate(&theta)

@@ -567,3 +567,176 @@ pub(crate) fn forward(
         *a += v;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::Dynamics;
+    use crate::features::FeatureKind;
+    use crate::grid::Grid8;
+    use crate::kernel::log_sum_exp;
+    use hirl_mdp::StateId;
+
+    /// The graph of `grid`, its fixed nodes and the kernel's rewards for state rewards `r`
+    /// (edge weights: the number of actions merged into the edge).
+    fn setup(grid: &Grid8, r: &[f64]) -> (Graph, Vec<bool>, ExtRewards) {
+        let d = Dynamics::compile(grid);
+        let g = Graph::build(&d, FeatureKind::State);
+        let mut fixed = d.terminal.clone();
+        fixed.push(true);
+        let mut best = r.to_vec();
+        best.push(0.0);
+        let ln_w = g.edge_mult.iter().map(|m| m.ln()).collect();
+        let rw = ExtRewards::new(&g, &fixed, &best, &g.edge_mult, ln_w);
+        (g, fixed, rw)
+    }
+
+    /// `V_k` by the log-space recursion `V_k(s) = r(s) + ln Σ_e w_e exp V_{k−1}(s'_e)`.
+    fn log_space(g: &Graph, fixed: &[bool], r: &[f64], k_max: usize) -> Vec<Vec<f64>> {
+        let mut v = vec![vec![0.0; g.n_nodes]];
+        for k in 1..=k_max {
+            let prev = &v[k - 1];
+            let cur = (0..g.n_nodes)
+                .map(|s| {
+                    if fixed[s] {
+                        return 0.0;
+                    }
+                    let terms: Vec<f64> = g
+                        .edges(s)
+                        .filter(|&e| g.edge_mult[e] > 0.0)
+                        .map(|e| g.edge_mult[e].ln() + prev[g.edge_next[e] as usize])
+                        .collect();
+                    r[s] + log_sum_exp(&terms)
+                })
+                .collect();
+            v.push(cur);
+        }
+        v
+    }
+
+    fn check_values(back: &ExtBackward, want: &[Vec<f64>]) {
+        for (k, row) in want.iter().enumerate() {
+            for (s, &v) in row.iter().enumerate() {
+                let got = back.value(k, s);
+                assert!(
+                    (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
+                    "k {k}, node {s}: {got} against {v}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn distances_stop_at_the_goal_and_slack_is_the_horizon_left() {
+        // a row of 5 cells (east and west moves), the sink (node 5) never reached
+        let (g, _, _) = setup(&Grid8::new(5, 1).unwrap(), &[0.0; 5]);
+        let m = u32::MAX;
+        assert_eq!(distances(&g, &[0], None), vec![0, 1, 2, 3, 4, m]);
+        assert_eq!(distances(&g, &[0, 4], None), vec![0, 1, 2, 1, 0, m]);
+        assert_eq!(
+            distances(&g, &[0], Some(2)),
+            vec![0, 1, 2, m, m, m],
+            "nothing past the goal"
+        );
+        let (a, b) = (distances(&g, &[0], Some(2)), distances(&g, &[4], None));
+        assert_eq!(slack(&[(3, &a)], 6), vec![3, 2, 1, -1, -1, -1]);
+        assert_eq!(
+            slack(&[(3, &a), (6, &b)], 6),
+            vec![3, 3, 4, 5, 6, -1],
+            "the larger of the two"
+        );
+    }
+
+    #[test]
+    fn the_approximate_log_is_within_ln_2() {
+        for v in [-5000.0, -400.0, -1.0, 0.0, 0.7, 180.0, 3000.0] {
+            let got = abs_ln_approx(Ext::from_ln(v));
+            assert!((got - f64::abs(v)).abs() <= std::f64::consts::LN_2, "{v}: {got}");
+        }
+    }
+
+    #[test]
+    fn stationarity_asks_every_edge_for_the_same_increment() {
+        // a 3 × 3 grid without terminal cells; the sink (node 9) links only to itself
+        let (g, _, _) = setup(&Grid8::new(3, 3).unwrap(), &[0.0; 9]);
+        let prev: Vec<Ext> = (0..10).map(|s| Ext::from_ln(-3.0 * s as f64)).collect();
+        let shift = Ext::from_ln(-400.0);
+        let cur: Vec<Ext> = prev.iter().map(|p| p.mul(shift)).collect();
+        let all = |_: usize| true;
+        let mut hint = 0;
+        assert!(
+            is_stationary(&g, &prev, &cur, None, 1e-15, &all, &mut hint),
+            "one shift for all"
+        );
+        // one cell off by 1e-9 nats: every edge into or out of it disagrees; the search
+        // starts at the hint and leaves it at the first cell that links to the odd one
+        let mut off = cur.clone();
+        off[8] = off[8].mul(Ext::from_ln(1e-9));
+        assert!(!is_stationary(&g, &prev, &off, None, 1e-15, &all, &mut hint));
+        assert_eq!(hint, 4, "cells 0 to 3 do not link to cell 8");
+        let mut hint = 6;
+        assert!(!is_stationary(&g, &prev, &off, None, 1e-15, &all, &mut hint));
+        assert_eq!(hint, 7);
+        // ... unless it is the goal, whose value is 1 and whose own increment is not asked
+        let mut hint = 0;
+        let mut at_goal = cur.clone();
+        at_goal[4] = Ext::from_ln(123.0);
+        assert!(
+            !is_stationary(&g, &prev, &at_goal, Some(4), 1e-15, &all, &mut hint),
+            "edges into the goal see 1"
+        );
+        let same: Vec<Ext> = prev
+            .iter()
+            .enumerate()
+            .map(|(s, &p)| if s == 4 { Ext::from_ln(9.0) } else { p })
+            .collect();
+        assert!(is_stationary(&g, &prev, &same, Some(4), 1e-15, &all, &mut hint));
+        // or a cell not checked, with no checked neighbour
+        let mut corner = cur.clone();
+        corner[8] = corner[8].mul(Ext::from_ln(1e-9));
+        assert!(is_stationary(
+            &g,
+            &prev,
+            &corner,
+            None,
+            1e-15,
+            &|s| ![4, 5, 7, 8].contains(&s),
+            &mut hint
+        ));
+        assert!(!is_stationary(&g, &prev, &corner, None, 1e-15, &|s| s != 8, &mut hint));
+        // the tolerance grows with |V|: 1e-13 relative passes at 3000 nats, not at 10
+        for (v, agrees) in [(-3000.0, true), (-10.0, false)] {
+            let p: Vec<Ext> = (0..10).map(|_| Ext::from_ln(v)).collect();
+            let mut c = p.clone();
+            c[4] = c[4].mul(Ext::from_ln(1e-13));
+            assert_eq!(
+                is_stationary(&g, &p, &c, None, 1e-15, &all, &mut hint),
+                agrees,
+                "V = {v}"
+            );
+        }
+    }
+
+    #[test]
+    fn moderate_values_take_the_fast_sums_only() {
+        let grid = Grid8::new(6, 5).unwrap().with_terminal(StateId(29)).unwrap();
+        let r: Vec<f64> = (0..30).map(|s| -0.5 - 0.1 * (s % 7) as f64).collect();
+        let (g, fixed, rw) = setup(&grid, &r);
+        let back = backward(&g, &rw, &fixed, None, 40, false, -1.0, None, Vec::new());
+        assert_eq!(back.slow, 0);
+        check_values(&back, &log_space(&g, &fixed, &r, 40));
+    }
+
+    #[test]
+    fn a_value_that_jumps_by_thousands_of_nats_takes_the_slow_sum_and_stays_exact() {
+        // one cell earns 2000 nats a step: its neighbours' values jump by about 2000 nats
+        // (eleven bands) from one step to the next, past what the fast sum aligns
+        let grid = Grid8::new(6, 5).unwrap().with_terminal(StateId(29)).unwrap();
+        let mut r = vec![-1.0; 30];
+        r[14] = 2000.0;
+        let (g, fixed, rw) = setup(&grid, &r);
+        let back = backward(&g, &rw, &fixed, None, 12, false, -1.0, None, Vec::new());
+        assert!(back.slow > 0);
+        check_values(&back, &log_space(&g, &fixed, &r, 12));
+    }
+}

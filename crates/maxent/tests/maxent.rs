@@ -467,8 +467,9 @@ fn results_do_not_depend_on_the_number_of_threads() {
     }
 }
 
-#[test]
-fn a_terminal_goal_with_step_costs_becomes_stationary_and_reuse_is_exact() {
+/// A 20 × 20 grid with obstacles, and shortest paths from its first 5 free cells to its
+/// last, each toward its last state.
+fn walled_grid_to_one_goal() -> (Grid8, Features, Vec<Demonstration>) {
     let side = 20;
     let (features, masks) = blob_features(side, side, 2, &[3.0], 5).unwrap();
     let grid = Grid8::new(side, side)
@@ -482,6 +483,12 @@ fn a_terminal_goal_with_step_costs_becomes_stationary_and_reuse_is_exact() {
         .filter_map(|&s| grid.shortest_path(s, goal))
         .map(|p| Demonstration::new(p).unwrap().toward_last())
         .collect();
+    (grid, features, demos)
+}
+
+#[test]
+fn a_terminal_goal_with_step_costs_becomes_stationary_and_reuse_is_exact() {
+    let (grid, features, demos) = walled_grid_to_one_goal();
     // every step costs more than the log 8 nats of entropy it could earn: the values
     // converge (with cheaper steps the soft agent prefers to wander forever)
     let theta = vec![3.0; features.n_features()];
@@ -509,19 +516,7 @@ fn stationarity_is_looked_for_only_while_steps_remain() {
     // state at every step whatever the horizon: found stationary at k steps to go with a
     // horizon of 200, it is found so at k with a horizon of k + 1, and not at all with a
     // horizon of k (no step is left to take over)
-    let side = 20;
-    let (features, masks) = blob_features(side, side, 2, &[3.0], 5).unwrap();
-    let grid = Grid8::new(side, side)
-        .unwrap()
-        .with_obstacles(masks[0].clone())
-        .unwrap();
-    let free: Vec<StateId> = StateId::all(side * side).filter(|&s| !grid.is_blocked(s)).collect();
-    let goal = free[free.len() - 1];
-    let demos: Vec<Demonstration> = free[..5]
-        .iter()
-        .filter_map(|&s| grid.shortest_path(s, goal))
-        .map(|p| Demonstration::new(p).unwrap().toward_last())
-        .collect();
+    let (grid, features, demos) = walled_grid_to_one_goal();
     let theta = vec![3.0; features.n_features()];
     let stationary_at = |horizon: usize| {
         let params = MaxEntParams::new(horizon).kernel(Kernel::LogSpace);

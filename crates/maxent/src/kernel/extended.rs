@@ -728,6 +728,32 @@ mod tests {
     }
 
     #[test]
+    fn a_sum_far_below_its_own_band_keeps_its_smallest_terms() {
+        // the centre of a 3 × 3 grid moves to its 8 neighbours only. After one step its
+        // value is ln 8 (band 0); one neighbour's is −531 nats (band −3) and the others'
+        // −533 (band −4, more than 768 binary orders below band 0). The fast sum would drop
+        // those seven, a loss of ln(1 + 7 e⁻²) = 0.65 nats; its sum, below 2^-256, is
+        // refused and summed exactly instead.
+        let grid = Grid8::new(3, 3).unwrap();
+        let ln8 = 8f64.ln();
+        let mut r: Vec<f64> = (0..9).map(|s| if s == 1 { -531.0 } else { -533.0 }).collect();
+        r[4] = 0.0;
+        // a corner or an edge cell's moves that leave the grid stay: it has 8 moves in all
+        let r: Vec<f64> = r
+            .iter()
+            .enumerate()
+            .map(|(s, &v)| if s == 4 { v } else { v - ln8 })
+            .collect();
+        let (g, fixed, rw) = setup(&grid, &r);
+        let back = backward(&g, &rw, &fixed, None, 2, false, -1.0, None, Vec::new());
+        assert!((back.value(1, 1) - -531.0).abs() < 1e-9 && (back.value(1, 0) - -533.0).abs() < 1e-9);
+        assert!(back.slow > 0);
+        let want = -531.0 + (1.0 + 7.0 * (-2.0f64).exp()).ln();
+        assert!((back.value(2, 4) - want).abs() < 1e-12 * 531.0, "{}", back.value(2, 4));
+        check_values(&back, &log_space(&g, &fixed, &r, 2));
+    }
+
+    #[test]
     fn a_value_that_jumps_by_thousands_of_nats_takes_the_slow_sum_and_stays_exact() {
         // one cell earns 2000 nats a step: its neighbours' values jump by about 2000 nats
         // (eleven bands) from one step to the next, past what the fast sum aligns

@@ -732,17 +732,18 @@ mod tests {
         // the centre of a 3 × 3 grid moves to its 8 neighbours only. After one step its
         // value is ln 8 (band 0); one neighbour's is −531 nats (band −3) and the others'
         // −533 (band −4, more than 768 binary orders below band 0). The fast sum would drop
-        // those seven, a loss of ln(1 + 7 e⁻²) = 0.65 nats; its sum, below 2^-256, is
+        // those seven, a loss of ln(1 + 7 e⁻²) = 0.67 nats; its sum, below 2^-256, is
         // refused and summed exactly instead.
         let grid = Grid8::new(3, 3).unwrap();
         let ln8 = 8f64.ln();
-        let mut r: Vec<f64> = (0..9).map(|s| if s == 1 { -531.0 } else { -533.0 }).collect();
-        r[4] = 0.0;
-        // a corner or an edge cell's moves that leave the grid stay: it has 8 moves in all
-        let r: Vec<f64> = r
-            .iter()
-            .enumerate()
-            .map(|(s, &v)| if s == 4 { v } else { v - ln8 })
+        // every cell has 8 moves (those off the grid stay), so a neighbour's value after one
+        // step is its reward + ln 8
+        let r: Vec<f64> = (0..9)
+            .map(|s| match s {
+                4 => 0.0,
+                1 => -531.0 - ln8,
+                _ => -533.0 - ln8,
+            })
             .collect();
         let (g, fixed, rw) = setup(&grid, &r);
         let back = backward(&g, &rw, &fixed, None, 2, false, -1.0, None, Vec::new());

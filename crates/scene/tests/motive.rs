@@ -571,18 +571,17 @@ fn without_the_export_rate_the_rows_times_give_the_rate() {
 fn a_frame_rate_that_is_not_a_positive_number_is_an_error() {
     let lines = fixture_lines();
     assert!(lines[0].contains("Export Frame Rate,30.000000,"));
-    for (value, shown) in [("-30", "-30"), ("0", "0"), ("inf", "inf"), ("NaN", "NaN")] {
+    let with_rate = |value: &str| {
         let mut bad = lines.clone();
         bad[0] = bad[0].replacen(
             "Export Frame Rate,30.000000,",
             &format!("Export Frame Rate,{value},"),
             1,
         );
-        let e = parse_lines(&bad).unwrap_err().to_string();
-        assert_eq!(e, format!("line 1: frame rate {shown} must be positive"));
+        parse_lines(&bad).unwrap_err().to_string()
+    };
+    for value in ["-30", "0", "inf", "NaN"] {
+        assert_eq!(with_rate(value), format!("line 1: frame rate {value} must be positive"));
     }
-    let mut bad = lines.clone();
-    bad[0] = bad[0].replacen("Export Frame Rate,30.000000,", "Export Frame Rate,thirty,", 1);
-    let e = parse_lines(&bad).unwrap_err().to_string();
-    assert_eq!(e, "line 1: frame rate \"thirty\" is not a number");
+    assert_eq!(with_rate("thirty"), "line 1: frame rate \"thirty\" is not a number");
 }

@@ -258,6 +258,19 @@ mod tests {
         (starts, links)
     }
 
+    /// `Σ_e w_e xs[s'_e]` of every node, link by link in link order.
+    fn link_sums(starts: &[u32], links: &[Link], xs: &[f64]) -> Vec<f64> {
+        starts
+            .windows(2)
+            .map(|r| {
+                links[r[0] as usize..r[1] as usize]
+                    .iter()
+                    .map(|l| l.w * xs[l.node as usize])
+                    .sum()
+            })
+            .collect()
+    }
+
     #[test]
     fn sums_equal_the_link_sums_for_every_run_of_nodes() {
         let (starts, links) = grid();
@@ -268,14 +281,7 @@ mod tests {
         assert_eq!(st.aside.len(), 2, "the links to the sink");
         let n = starts.len() - 1;
         let xs: Vec<f64> = (0..n + 3).map(|i| 0.5 + (i as f64).sin().abs()).collect();
-        let direct: Vec<f64> = (0..n)
-            .map(|s| {
-                links[starts[s] as usize..starts[s + 1] as usize]
-                    .iter()
-                    .map(|l| l.w * xs[l.node as usize])
-                    .sum()
-            })
-            .collect();
+        let direct = link_sums(&starts, &links, &xs);
         for run in [1, 3, 7, n] {
             let mut got = vec![0.0; n];
             for (k, part) in got.chunks_mut(run).enumerate() {
@@ -321,12 +327,7 @@ mod tests {
             let st = Stencil::new(&shape, &starts, &links);
             assert!(st.aside.is_empty());
             let xs: Vec<f64> = (0..n).map(|i| 2.0 + (i as f64).sqrt()).collect();
-            let direct: Vec<f64> = (0..n)
-                .map(|s| {
-                    let row = &links[starts[s] as usize..starts[s + 1] as usize];
-                    row.iter().map(|l| l.w * xs[l.node as usize]).sum()
-                })
-                .collect();
+            let direct = link_sums(&starts, &links, &xs);
             for run in [1, 5, n] {
                 let mut got = vec![f64::NAN; n];
                 for (k, part) in got.chunks_mut(run).enumerate() {

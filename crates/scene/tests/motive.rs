@@ -585,3 +585,247 @@ fn a_frame_rate_that_is_not_a_positive_number_is_an_error() {
     }
     assert_eq!(with_rate("thirty"), "line 1: frame rate \"thirty\" is not a number");
 }
+
+/// The fixture with cell `column` (one-based) of line `line` (one-based) set to `value`.
+fn with_cell(line: usize, column: usize, value: &str) -> Vec<String> {
+    let mut lines = fixture_lines();
+    let mut cells: Vec<&str> = lines[line - 1].split(',').collect();
+    cells[column - 1] = value;
+    lines[line - 1] = cells.join(",");
+    lines
+}
+
+fn error_of(lines: &[String]) -> String {
+    parse_lines(lines).map(|_| ()).unwrap_err().to_string()
+}
+
+/// Each malformed description row is named by its own line and the column at fault. The
+/// fixture's header: line 1 the keys, 2 blank, 3 `,Type,`, 4 `,Name,`, 5 `,ID,`, 6 the
+/// quantities, 7 `Frame,...`; cup_blue in columns 3–10 (rotation 3–6, position 7–9, mean
+/// marker error 10), cup_pink from column 11.
+#[test]
+fn header_errors_name_the_line_and_column_at_fault() {
+    for (line, column, value, expected) in [
+        (3, 4, "Camera", "line 3: column 4: unknown asset type \"Camera\""),
+        (4, 11, "", "line 4: column 11: a Rigid Body without a name"),
+        (
+            6,
+            10,
+            "Speed",
+            "line 6: column 10 (cup_blue): unknown quantity \"Speed\"",
+        ),
+        (
+            6,
+            9,
+            "Rotation",
+            "line 7: rigid body \"cup_blue\" has no X, Y and Z position columns",
+        ),
+        (7, 5, "Q", "line 7: column 5 (cup_blue): unknown axis \"Q\""),
+        (
+            7,
+            7,
+            "W",
+            "line 7: column 7 (cup_blue): a position needs an X, Y or Z axis",
+        ),
+        (7, 8, "X", "duplicated rigid body \"cup_blue\" (columns 3 and 8)"),
+        (7, 2, "Seconds", "line 7: the second column must be `Time (Seconds)`"),
+        (
+            5,
+            1,
+            "X",
+            "line 5: unexpected row starting with \"X\" before the `Frame,...` row",
+        ),
+        (5, 2, "Colour", "line 5: unexpected description row \"Colour\""),
+    ] {
+        assert_eq!(
+            error_of(&with_cell(line, column, value)),
+            expected,
+            "line {line}, column {column}"
+        );
+    }
+    // a missing row is reported at the `Frame,...` row, which moves up to line 6
+    for (line, row) in [(3, "`,Type,`"), (4, "`,Name,`"), (6, "`,,Rotation,Position,...`")] {
+        let mut lines = fixture_lines();
+        lines.remove(line - 1);
+        assert_eq!(error_of(&lines), format!("line 6: no {row} row"));
+    }
+    // a file that ends before its `Frame,...` row is reported at its last line
+    for end in 1..=6 {
+        assert_eq!(
+            error_of(&fixture_lines()[..end]),
+            format!("line {end}: the file ends before the `Frame,Time (Seconds),...` row"),
+        );
+    }
+}
+
+/// Frame 13 is on line 21; its cells are named by column and by the body whose column it
+/// is, rotation and marker error included.
+#[test]
+fn a_cell_that_is_not_a_number_names_its_line_frame_column_and_body() {
+    for (column, body) in [(3, "cup_blue"), (7, "cup_blue"), (10, "cup_blue"), (15, "cup_pink")] {
+        assert_eq!(
+            error_of(&with_cell(21, column, "x0.3")),
+            format!("line 21, frame 13, column {column} ({body}): \"x0.3\" is not a number")
+        );
+    }
+    assert_eq!(
+        error_of(&with_cell(21, 1, "")),
+        "line 21, frame 13, column 1 (Frame): \"\" is not a number"
+    );
+    assert_eq!(
+        error_of(&with_cell(21, 2, "")),
+        "line 21, frame 13, column 2 (Time): \"\" is not a number"
+    );
+}
+
+/// Every track starts at its body's first column, eight columns apart, and keeps the
+/// position of its X, Y and Z columns.
+#[test]
+fn the_tracks_start_at_their_bodies_first_columns() {
+    let lines = fixture_lines();
+    let raw = parse_lines(&lines).unwrap();
+    let names: Vec<&str> = lines[3].split(',').collect();
+    assert_eq!(raw.tracks.len(), 11);
+    let first: Vec<f64> = lines[7].split(',').map(|c| c.parse().unwrap()).collect();
+    for (i, t) in raw.tracks.iter().enumerate() {
+        assert_eq!(t.column, 3 + 8 * i, "{}", t.name);
+        assert_eq!(t.name, names[t.column - 1]);
+        let p = t.positions[0].unwrap();
+        for a in 0..3 {
+            assert_eq!(p[a], first[t.column + 3 + a], "{} axis {a}", t.name);
+        }
+    }
+}
+
+/// A marker column is checked for shape like a rotation, and not read as a body.
+#[test]
+fn a_marker_position_is_checked_but_not_read() {
+    // cup_blue's mean marker error (column 10) made a marker's X position
+    let mut lines = fixture_lines();
+    for (line, value) in [(3, "Marker"), (4, "cup_blue:Marker1"), (6, "Position"), (7, "X")] {
+        let mut cells: Vec<&str> = lines[line - 1].split(',').collect();
+        cells[9] = value;
+        lines[line - 1] = cells.join(",");
+    }
+    let raw = parse_lines(&lines).unwrap();
+    assert_eq!(raw.tracks, parse_lines(&fixture_lines()).unwrap().tracks);
+    let mut cells: Vec<&str> = lines[20].split(',').collect();
+    cells[9] = "x0.3";
+    lines[20] = cells.join(",");
+    assert_eq!(
+        error_of(&lines),
+        "line 21, frame 13, column 10 (cup_blue:Marker1): \"x0.3\" is not a number"
+    );
+}
+
+/// The first `frames` frames of the fixture, the header's export rate set to `rate` and the
+/// rows' times spread evenly over `seconds`.
+fn with_times(frames: usize, rate: &str, seconds: f64) -> Vec<String> {
+    let mut lines = fixture_lines();
+    lines.truncate(7 + frames);
+    lines[0] = lines[0]
+        .replacen("Export Frame Rate,30.000000,", &format!("Export Frame Rate,{rate},"), 1)
+        .replacen(
+            "Total Exported Frames,268,",
+            &format!("Total Exported Frames,{frames},"),
+            1,
+        );
+    for f in 0..frames {
+        let time = format!("{:.6}", seconds * f as f64 / (frames - 1) as f64);
+        let mut cells: Vec<&str> = lines[7 + f].split(',').collect();
+        cells[1] = &time;
+        lines[7 + f] = cells.join(",");
+    }
+    lines
+}
+
+/// The rows' own rate replaces the header's only where the two differ by more than 1%.
+#[test]
+fn the_rows_rate_is_used_only_more_than_one_percent_off_the_header() {
+    let rate_from_times = |raw: &RawRecording| {
+        raw.warnings
+            .iter()
+            .filter_map(|w| match w {
+                Warning::RateFromTimes { stated, measured } => Some((*stated, *measured)),
+                _ => None,
+            })
+            .collect::<Vec<_>>()
+    };
+    // 101 intervals over 1 s: 101 Hz, exactly 1% above 100 Hz
+    let raw = parse_lines(&with_times(102, "100", 1.0)).unwrap();
+    assert_eq!((raw.rate_hz, rate_from_times(&raw)), (100.0, vec![]));
+    // 0.5% above and below
+    for seconds in [101.0 / 100.5, 101.0 / 99.5] {
+        let raw = parse_lines(&with_times(102, "100", seconds)).unwrap();
+        assert_eq!((raw.rate_hz, rate_from_times(&raw)), (100.0, vec![]), "{seconds} s");
+    }
+    // 102 intervals over 1 s, 2% above; and 1.5% below
+    let raw = parse_lines(&with_times(103, "100", 1.0)).unwrap();
+    assert_eq!((raw.rate_hz, rate_from_times(&raw)), (102.0, vec![(100.0, 102.0)]));
+    let raw = parse_lines(&with_times(103, "100", 102.0 / 98.5)).unwrap();
+    assert!((raw.rate_hz - 98.5).abs() < 1e-4, "{}", raw.rate_hz);
+    assert_eq!(rate_from_times(&raw).len(), 1);
+}
+
+/// More frames than the header announces are read, with a warning; as many read without one.
+#[test]
+fn frames_beyond_the_announced_count_are_kept_with_a_warning() {
+    let mut lines = fixture_lines();
+    let raw = parse_lines(&lines).unwrap();
+    assert_eq!(raw.times.len(), 268);
+    assert!(
+        !raw.warnings.iter().any(|w| matches!(w, Warning::ExtraFrames { .. })),
+        "{:?}",
+        raw.warnings
+    );
+    lines[0] = lines[0].replacen("Total Exported Frames,268,", "Total Exported Frames,200,", 1);
+    let raw = parse_lines(&lines).unwrap();
+    assert_eq!(raw.times.len(), 268);
+    assert!(
+        raw.warnings.contains(&Warning::ExtraFrames {
+            declared: 200,
+            found: 268
+        }),
+        "{:?}",
+        raw.warnings
+    );
+}
+
+/// The take's name is read from the header; an empty one is no name.
+#[test]
+fn an_empty_take_name_is_none() {
+    let mut lines = fixture_lines();
+    assert_eq!(parse_lines(&lines).unwrap().take.as_deref(), Some("task1_short"));
+    lines[0] = lines[0].replacen("Take Name,task1_short,", "Take Name,,", 1);
+    assert_eq!(parse_lines(&lines).unwrap().take, None);
+}
+
+/// Blank lines, with `\n` or `\r\n` endings, count as lines wherever they stand.
+#[test]
+fn lines_are_counted_across_blank_lines_and_crlf_endings() {
+    let bad_type = with_cell(3, 4, "Camera");
+    let bad_time = with_cell(21, 7, "x0.3");
+    for ending in ["\n", "\r\n"] {
+        let text = |lines: &[String]| lines.join(ending) + ending;
+        let at = |text: String| {
+            RawRecording::parse(text.as_bytes())
+                .map(|_| ())
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(at(text(&bad_type)).starts_with("line 3: column 4:"), "{ending:?}");
+        // two more blank lines before the `,Type,` row
+        let mut lines = bad_type.clone();
+        lines.insert(1, String::new());
+        lines.insert(1, String::new());
+        assert!(at(text(&lines)).starts_with("line 5: column 4:"), "{ending:?}");
+        // a blank line before frame 13, and one after it
+        let mut lines = bad_time.clone();
+        lines.insert(21, String::new());
+        lines.insert(20, String::new());
+        assert!(
+            at(text(&lines)).starts_with("line 22, frame 13, column 7"),
+            "{ending:?}"
+        );
+    }
+}

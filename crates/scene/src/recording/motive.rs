@@ -37,6 +37,24 @@ struct Column {
     axis: String,
 }
 
+/// The one-based line on which a record starts. The reader places a record that follows
+/// blank lines at the first of them; the line terminators from there on are counted here.
+fn record_line(text: &str, p: &csv::Position) -> usize {
+    let rest = text.as_bytes().get(p.byte() as usize..).unwrap_or_default();
+    let mut skipped = 0;
+    let mut k = 0;
+    while let Some(&b) = rest.get(k) {
+        match b {
+            b'\r' if rest.get(k + 1) == Some(&b'\n') => k += 1,
+            b'\r' | b'\n' => {}
+            _ => break,
+        }
+        skipped += 1;
+        k += 1;
+    }
+    p.line() as usize + skipped
+}
+
 /// Parses a Motive CSV export into raw tracks (capture frame, metres).
 ///
 /// # Errors
@@ -55,9 +73,9 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
     let mut next = |expect: &str| -> Result<Option<(usize, csv::StringRecord)>, SceneError> {
         match records.next() {
             None => Ok(None),
-            Some(Ok(r)) => Ok(Some((r.position().map_or(0, |p| p.line() as usize), r))),
+            Some(Ok(r)) => Ok(Some((r.position().map_or(0, |p| record_line(text, p)), r))),
             Some(Err(e)) => Err(SceneError::Header {
-                line: e.position().map_or(0, |p| p.line() as usize),
+                line: e.position().map_or(0, |p| record_line(text, p)),
                 reason: format!("{expect}: {e}"),
             }),
         }
@@ -127,15 +145,15 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
     let take = get(KEY_TAKE).map(str::to_owned);
 
     // 2.–7. the description rows, up to the `Frame,...` row
-    let mut kinds: Option<csv::StringRecord> = None;
+    let mut kinds: Option<(usize, csv::StringRecord)> = None;
     let mut names: Option<(usize, csv::StringRecord)> = None;
     let mut ids: Option<csv::StringRecord> = None;
-    let mut quantities: Option<csv::StringRecord> = None;
+    let mut quantities: Option<(usize, csv::StringRecord)> = None;
     let axes_line;
     let axes = loop {
         let Some((line, r)) = next("a description row")? else {
             return Err(SceneError::Header {
-                line: line + 1,
+                line: text.lines().count(),
                 reason: "the file ends before the `Frame,Time (Seconds),...` row".into(),
             });
         };
@@ -155,11 +173,11 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
             });
         }
         match label {
-            "Type" => kinds = Some(r),
+            "Type" => kinds = Some((line, r)),
             "Name" => names = Some((line, r)),
             "ID" => ids = Some(r),
             "Parent" => {}
-            "" => quantities = Some(r),
+            "" => quantities = Some((line, r)),
             other => {
                 return Err(SceneError::Header {
                     line,
@@ -172,11 +190,11 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         line: axes_line,
         reason: "no `,Name,` row".into(),
     })?;
-    let kinds = kinds.ok_or_else(|| SceneError::Header {
+    let (kinds_line, kinds) = kinds.ok_or_else(|| SceneError::Header {
         line: axes_line,
         reason: "no `,Type,` row".into(),
     })?;
-    let quantities = quantities.ok_or_else(|| SceneError::Header {
+    let (quantities_line, quantities) = quantities.ok_or_else(|| SceneError::Header {
         line: axes_line,
         reason: "no `,,Rotation,Position,...` row".into(),
     })?;
@@ -216,7 +234,7 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
             "Rigid Body Marker" | "Marker" | "Bone Marker" | "" => continue,
             other => {
                 return Err(SceneError::Header {
-                    line: names_line - 1,
+                    line: kinds_line,
                     reason: format!("column {}: unknown asset type {other:?}", j + 1),
                 });
             }
@@ -287,7 +305,7 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
             ("Rotation" | "Mean Marker Error" | "Marker Quality" | "", _) => {}
             (other, _) => {
                 return Err(SceneError::Header {
-                    line: names_line + 1,
+                    line: quantities_line,
                     reason: format!("column {} ({}): unknown quantity {other:?}", j + 1, c.name),
                 });
             }

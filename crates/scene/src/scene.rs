@@ -807,6 +807,7 @@ impl<'a> ZoneTracker<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::vocab::Color;
 
     fn lab_spec() -> SceneSpec {
         ron::from_str(Scene::lab_ron()).unwrap()
@@ -856,6 +857,93 @@ mod tests {
     }
 
     #[test]
+    fn the_lab_furniture_and_objects_are_those_of_the_file() {
+        let s = Scene::lab();
+        let names: Vec<&str> = s.furniture().iter().map(Furniture::name).collect();
+        assert_eq!(names, ["table", "chair_1", "chair_2", "big_shelf", "small_shelf"]);
+        assert_eq!(
+            s.surface(Location::SmallShelf).accepts(),
+            [ObjectKind::Cup, ObjectKind::JugBowl]
+        );
+        for l in [Location::Table, Location::BigShelf] {
+            assert_eq!(s.surface(l).accepts(), ObjectKind::ALL, "{l}");
+        }
+        assert!(s.furniture()[1].accepts().is_empty());
+        // (radius, height) of a cup, a plate, the jug and the bowl
+        for (o, size) in [
+            (Object::Cup(Color::Red), (0.04, 0.10)),
+            (Object::Plate(Color::Green), (0.13, 0.02)),
+            (Object::Jug, (0.07, 0.22)),
+            (Object::Bowl, (0.09, 0.08)),
+        ] {
+            let m = s.object(o);
+            assert_eq!((m.object(), (m.radius(), m.height())), (o, size));
+        }
+    }
+
+    /// The lab's walls are 0.08 m thick: with a margin of 0.1 m a point must lie within
+    /// [0.18, 3.82] on both axes, bounds included.
+    #[test]
+    fn inside_the_walls_means_the_margin_clear_of_every_wall() {
+        let s = Scene::lab();
+        assert_eq!((s.name(), s.wall_thickness(), s.zone_hysteresis()), ("lab", 0.08, 0.05));
+        assert_eq!(s.capture().yaw(), 0.0);
+        let inside = |x: f64, y: f64| s.inside_walls(Point::new(x, y), 0.1);
+        assert!(inside(2.0, 2.0));
+        // the bounds themselves, a hair outside each, on one axis at a time
+        let (low, high) = (0.08 + 0.1, 4.0 - 0.08 - 0.1);
+        for (x, y) in [(low, 2.0), (high, 2.0), (2.0, low), (2.0, high), (low, high)] {
+            assert!(inside(x, y), "({x}, {y})");
+        }
+        for (x, y) in [
+            (low - 1e-9, 2.0),
+            (high + 1e-9, 2.0),
+            (2.0, low - 1e-9),
+            (2.0, high + 1e-9),
+            (0.0, 2.0),
+            (4.0, 2.0),
+            (2.0, -3.0),
+        ] {
+            assert!(!inside(x, y), "({x}, {y})");
+        }
+        // with no margin the wall's face is the bound
+        assert!(s.inside_walls(Point::new(0.08, 3.92), 0.0));
+        assert!(!s.inside_walls(Point::new(0.079, 3.92), 0.0));
+    }
+
+    /// A capture frame turned by 30°: its axes point 30° anticlockwise of the scene's.
+    #[test]
+    fn a_turned_capture_frame_turns_both_floor_axes() {
+        let mut spec = lab_spec();
+        spec.capture.yaw_deg = 30.0;
+        let s = Scene::try_from(spec).unwrap();
+        let c = s.capture();
+        assert!((c.yaw() - 30f64.to_radians()).abs() < 1e-15);
+        let (sin, cos) = (0.5, 0.75f64.sqrt());
+        // Z up: capture X and Y; Y up: capture X and −Z
+        for (v, up, expected) in [
+            ([1.0, 0.0, 0.7], UpAxis::Z, (cos, sin)),
+            ([0.0, 1.0, 0.7], UpAxis::Z, (-sin, cos)),
+            ([1.0, 0.7, 0.0], UpAxis::Y, (cos, sin)),
+            ([0.0, 0.7, -1.0], UpAxis::Y, (-sin, cos)),
+            (
+                [2.0, 0.7, -3.0],
+                UpAxis::Y,
+                (2.0 * cos - 3.0 * sin, 2.0 * sin + 3.0 * cos),
+            ),
+        ] {
+            let p = c.to_scene(v, up);
+            let (x, y) = (p.x - 2.0, p.y - 2.0);
+            assert!(
+                (x - expected.0).abs() < 1e-12 && (y - expected.1).abs() < 1e-12 && (p.z - 0.7).abs() < 1e-15,
+                "{v:?} {up:?}: {p:?}"
+            );
+            let back = c.from_scene(p, up);
+            assert!((0..3).all(|a| (back[a] - v[a]).abs() < 1e-12), "{v:?} {up:?}: {back:?}");
+        }
+    }
+
+    #[test]
     fn bad_scenes_are_rejected_naming_the_field() {
         let check = |edit: &dyn Fn(&mut SceneSpec), fragment: &str| {
             let mut spec = lab_spec();
@@ -892,6 +980,104 @@ mod tests {
                 .to_string()
                 .contains("line")
         );
+    }
+
+    fn build(edit: &dyn Fn(&mut SceneSpec)) -> Result<Scene, SceneError> {
+        let mut spec = lab_spec();
+        edit(&mut spec);
+        Scene::try_from(spec)
+    }
+
+    fn refused(edit: &dyn Fn(&mut SceneSpec), fragment: &str) {
+        let e = build(edit).unwrap_err().to_string();
+        assert!(e.contains(fragment), "expected {fragment:?} in: {e}");
+    }
+
+    /// The room's bounds hold at their edges and fail just past them.
+    #[test]
+    fn room_walls_grid_and_furniture_are_checked_at_their_edges() {
+        // a size of zero is not positive
+        refused(&|s| s.room.depth = 0.0, "room.depth = 0: must be positive and finite");
+        refused(&|s| s.objects[3].radius = 0.0, "objects[3] (cup_green).radius = 0");
+        // walls: none at all is allowed; negative, or half the room, is not
+        assert!(build(&|s| s.room.wall_thickness = 0.0).is_ok());
+        refused(&|s| s.room.wall_thickness = -0.01, "room.wall_thickness = -0.01");
+        refused(&|s| s.room.wall_thickness = 2.0, "room.wall_thickness = 2");
+        // a 1 m room with 0.4 m walls leaves 0.2 m inside: the walls pass, the table does not
+        refused(
+            &|s| {
+                s.room.width = 1.0;
+                s.room.depth = 1.0;
+                s.room.wall_thickness = 0.4;
+            },
+            "furniture[0] (table).center",
+        );
+        // the cell must divide each side
+        refused(&|s| s.room.width = 4.02, "grid.cell_size = 0.04: must divide");
+        refused(&|s| s.room.depth = 4.02, "grid.cell_size = 0.04: must divide");
+        // furniture may touch the walls, not pass them by a millimetre: the small shelf
+        // (0.8 × 0.46) in the bottom-right corner, a chair (0.45 × 0.45) in the top-left
+        for (i, center, inside) in [
+            (4, (3.6, 0.23), true),
+            (4, (3.601, 0.23), false),
+            (4, (3.6, 0.229), false),
+            (1, (0.225, 3.775), true),
+            (1, (0.224, 3.775), false),
+            (1, (0.225, 3.776), false),
+        ] {
+            let result = build(&|s| s.furniture[i].center = center);
+            match result {
+                Ok(_) => assert!(inside, "{i} at {center:?}"),
+                Err(e) => {
+                    assert!(!inside, "{i} at {center:?}: {e}");
+                    assert!(e.to_string().contains("puts the footprint outside the room"), "{e}");
+                }
+            }
+        }
+    }
+
+    /// The lab's table circle has radius 1.15 around (2.6, 2.5), the big shelf's 0.55 around
+    /// (0.75, 2.5): 1.85 m apart, 1.8 m needed with the hysteresis of 0.05 m.
+    #[test]
+    fn levels_zones_way_points_and_the_person_are_checked_at_their_edges() {
+        let chair = "a chair is not a surface";
+        refused(&|s| s.furniture[1].levels = vec![0.45], chair);
+        refused(&|s| s.furniture[1].accepts = Some(vec![ObjectKind::Cup]), chair);
+        refused(
+            &|s| s.furniture[0].levels = vec![0.0],
+            "a level must lie between the floor and the top",
+        );
+        assert!(build(&|s| s.zone_hysteresis = 0.0).is_ok());
+        // circles: 10 mm closer than needed overlap; a hysteresis of 0.07 m still fits
+        refused(&|s| s.zones[1].center.0 = 0.81, "overlap");
+        assert!(build(&|s| s.zones[1].center.0 = 0.79).is_ok());
+        assert!(build(&|s| s.zone_hysteresis = 0.07).is_ok());
+        refused(&|s| s.zone_hysteresis = 0.08, "overlap");
+        // the away way point must clear every circle grown by the hysteresis: 0.53 m from
+        // the small shelf's centre (radius 0.5) is within it, 0.56 m is not
+        let away = |at: (f64, f64)| move |s: &mut SceneSpec| s.way_points[3].at = at;
+        refused(
+            &away((3.2 - 0.53, 0.75)),
+            "zone Away at (2.67, 0.75) lies outside its zone",
+        );
+        assert!(build(&away((3.2 - 0.56, 0.75))).is_ok());
+        // and lie strictly inside the walls (0.08 m), on every side
+        for at in [
+            (0.08, 0.9),
+            (3.92, 0.9),
+            (0.9, 0.08),
+            (0.9, 3.92),
+            (0.05, 0.9),
+            (3.95, 0.9),
+        ] {
+            refused(&away(at), "lies outside its zone or the walls");
+        }
+        for at in [(0.081, 0.9), (3.919, 0.9), (0.9, 0.081), (0.9, 3.919)] {
+            assert!(build(&away(at)).is_ok(), "{at:?}");
+        }
+        // the person needs a rigid body or a bone, not both
+        assert!(build(&|s| s.person.bodies.clear()).is_ok());
+        assert!(build(&|s| s.person.bone = None).is_ok());
     }
 
     #[test]

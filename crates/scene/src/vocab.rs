@@ -1233,6 +1233,32 @@ mod tests {
     use super::*;
 
     #[test]
+    fn locations_and_zones_print_their_names() {
+        let locations: Vec<String> = Location::ALL.iter().map(Location::to_string).collect();
+        assert_eq!(locations, ["table", "big_shelf", "small_shelf", "person"]);
+        let zones: Vec<String> = Zone::ALL.iter().map(Zone::to_string).collect();
+        assert_eq!(zones, ["table", "big_shelf", "small_shelf", "away"]);
+        for l in Location::ALL {
+            assert_eq!(l.name(), l.to_string());
+        }
+        for z in Zone::ALL {
+            assert_eq!(z.name(), z.to_string());
+        }
+        let kinds: Vec<&str> = ObjectKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(kinds, ["cup", "plate", "jug_bowl"]);
+    }
+
+    #[test]
+    fn objects_are_numbered_and_coloured_in_world_state_order() {
+        for (i, o) in Object::ALL.into_iter().enumerate() {
+            assert_eq!(Object::from_index(i), Some(o));
+            assert_eq!(o.index(), i);
+            assert_eq!(o.color(), (i < 8).then(|| Color::ALL[i % 4]), "{o}");
+        }
+        assert_eq!(Object::from_index(10), None);
+    }
+
+    #[test]
     fn every_world_state_id_round_trips() {
         let mut held = 0usize;
         for id in StateId::all(WorldState::N_STATES) {

@@ -1248,6 +1248,73 @@ mod tests {
         assert_eq!(kinds, ["cup", "plate", "jug_bowl"]);
     }
 
+    /// With 4 cups, 0 plates and 1 of the jug and bowl on the table, no cup can come to the
+    /// table and no plate leave it; the jug or bowl can go either way.
+    #[test]
+    fn a_macro_action_is_available_where_its_kind_is_at_its_source() {
+        let h = H1State::new(4, 0, 1).unwrap();
+        let available: Vec<MacroAction> = MacroAction::ALL.into_iter().filter(|m| h.is_available(*m)).collect();
+        assert_eq!(
+            available,
+            [
+                MacroAction::CupTableToShelves,
+                MacroAction::JugBowlTableToShelves,
+                MacroAction::PlateShelvesToTable,
+                MacroAction::JugBowlShelvesToTable,
+            ]
+        );
+        for h in H1State::all() {
+            for m in MacroAction::ALL {
+                assert_eq!(h.is_available(m), h.apply(m).is_some(), "{h} {m}");
+            }
+        }
+    }
+
+    #[test]
+    fn macro_actions_have_the_thesis_names() {
+        let names: Vec<(String, &str)> = MacroAction::ALL
+            .into_iter()
+            .map(|m| (m.to_string(), m.thesis_name()))
+            .collect();
+        assert_eq!(
+            names,
+            [
+                ("H21".to_owned(), "MoveCupTabletoShelves"),
+                ("H22".to_owned(), "MovePlateTabletoShelves"),
+                ("H23".to_owned(), "MoveJBTabletoShelves"),
+                ("H24".to_owned(), "MoveCupShelvestoTable"),
+                ("H25".to_owned(), "MovePlateShelvestoTable"),
+                ("H26".to_owned(), "MoveJBShelvestoTable"),
+            ]
+        );
+        for m in MacroAction::ALL {
+            assert_eq!(m.branch_name(), m.to_string());
+        }
+    }
+
+    /// A cup is grasped only from a source of the macro action: on the way to the shelves
+    /// not from a shelf, on the way to the table not from the table, though cups are there.
+    #[test]
+    fn a_grasp_takes_only_from_a_source_of_the_macro_action() {
+        let at = |zone: Zone| BranchState::new(ObjectKind::Cup, 1, 1, 2, zone, false).unwrap();
+        for (m, zone, grasps) in [
+            (MacroAction::CupTableToShelves, Zone::Table, true),
+            (MacroAction::CupTableToShelves, Zone::BigShelf, false),
+            (MacroAction::CupTableToShelves, Zone::SmallShelf, false),
+            (MacroAction::CupShelvesToTable, Zone::Table, false),
+            (MacroAction::CupShelvesToTable, Zone::BigShelf, true),
+            (MacroAction::CupShelvesToTable, Zone::SmallShelf, true),
+        ] {
+            let next = at(zone).apply(m, BranchAction::Grasp);
+            assert_eq!(next.is_some(), grasps, "{m} in {zone}");
+            // every surface is either a source or a destination; the person is neither
+            for l in Location::SURFACES {
+                assert_ne!(m.is_source(l), m.is_destination(l), "{m} {l}");
+            }
+            assert!(!m.is_source(Location::Person) && !m.is_destination(Location::Person));
+        }
+    }
+
     #[test]
     fn objects_are_numbered_and_coloured_in_world_state_order() {
         for (i, o) in Object::ALL.into_iter().enumerate() {

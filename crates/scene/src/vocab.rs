@@ -1290,6 +1290,18 @@ mod tests {
         for m in MacroAction::ALL {
             assert_eq!(m.branch_name(), m.to_string());
         }
+        let actions: Vec<String> = BranchAction::ALL.iter().map(BranchAction::to_string).collect();
+        assert_eq!(
+            actions,
+            [
+                "move_to_table",
+                "move_to_big_shelf",
+                "move_to_small_shelf",
+                "move_to_away",
+                "grasp",
+                "release"
+            ]
+        );
     }
 
     /// A cup is grasped only from a source of the macro action: on the way to the shelves

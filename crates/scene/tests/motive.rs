@@ -719,8 +719,8 @@ fn a_marker_position_is_checked_but_not_read() {
 }
 
 /// The first `frames` frames of the fixture, the header's export rate set to `rate` and the
-/// rows' times spread evenly over `seconds`.
-fn with_times(frames: usize, rate: &str, seconds: f64) -> Vec<String> {
+/// rows' times spread evenly over `seconds` from `start`.
+fn with_times(frames: usize, rate: &str, start: f64, seconds: f64) -> Vec<String> {
     let mut lines = fixture_lines();
     lines.truncate(7 + frames);
     lines[0] = lines[0]
@@ -731,7 +731,7 @@ fn with_times(frames: usize, rate: &str, seconds: f64) -> Vec<String> {
             1,
         );
     for f in 0..frames {
-        let time = format!("{:.6}", seconds * f as f64 / (frames - 1) as f64);
+        let time = format!("{:.6}", start + seconds * f as f64 / (frames - 1) as f64);
         let mut cells: Vec<&str> = lines[7 + f].split(',').collect();
         cells[1] = &time;
         lines[7 + f] = cells.join(",");
@@ -752,19 +752,22 @@ fn the_rows_rate_is_used_only_more_than_one_percent_off_the_header() {
             .collect::<Vec<_>>()
     };
     // 101 intervals over 1 s: 101 Hz, exactly 1% above 100 Hz
-    let raw = parse_lines(&with_times(102, "100", 1.0)).unwrap();
+    let raw = parse_lines(&with_times(102, "100", 0.0, 1.0)).unwrap();
     assert_eq!((raw.rate_hz, rate_from_times(&raw)), (100.0, vec![]));
     // 0.5% above and below
     for seconds in [101.0 / 100.5, 101.0 / 99.5] {
-        let raw = parse_lines(&with_times(102, "100", seconds)).unwrap();
+        let raw = parse_lines(&with_times(102, "100", 0.0, seconds)).unwrap();
         assert_eq!((raw.rate_hz, rate_from_times(&raw)), (100.0, vec![]), "{seconds} s");
     }
     // 102 intervals over 1 s, 2% above; and 1.5% below
-    let raw = parse_lines(&with_times(103, "100", 1.0)).unwrap();
+    let raw = parse_lines(&with_times(103, "100", 0.0, 1.0)).unwrap();
     assert_eq!((raw.rate_hz, rate_from_times(&raw)), (102.0, vec![(100.0, 102.0)]));
-    let raw = parse_lines(&with_times(103, "100", 102.0 / 98.5)).unwrap();
+    let raw = parse_lines(&with_times(103, "100", 0.0, 102.0 / 98.5)).unwrap();
     assert!((raw.rate_hz - 98.5).abs() < 1e-4, "{}", raw.rate_hz);
     assert_eq!(rate_from_times(&raw).len(), 1);
+    // the rate is of the time between the first row and the last, wherever they start
+    let raw = parse_lines(&with_times(103, "100", 12.0, 1.0)).unwrap();
+    assert!((raw.rate_hz - 102.0).abs() < 1e-9, "{}", raw.rate_hz);
 }
 
 /// More frames than the header announces are read, with a warning; as many read without one.
@@ -800,12 +803,12 @@ fn an_empty_take_name_is_none() {
     assert_eq!(parse_lines(&lines).unwrap().take, None);
 }
 
-/// Blank lines, with `\n` or `\r\n` endings, count as lines wherever they stand.
+/// Blank lines, with `\n`, `\r\n` or `\r` endings, count as lines wherever they stand.
 #[test]
 fn lines_are_counted_across_blank_lines_and_crlf_endings() {
     let bad_type = with_cell(3, 4, "Camera");
     let bad_time = with_cell(21, 7, "x0.3");
-    for ending in ["\n", "\r\n"] {
+    for ending in ["\n", "\r\n", "\r"] {
         let text = |lines: &[String]| lines.join(ending) + ending;
         let at = |text: String| {
             RawRecording::parse(text.as_bytes())
@@ -814,6 +817,11 @@ fn lines_are_counted_across_blank_lines_and_crlf_endings() {
                 .to_string()
         };
         assert!(at(text(&bad_type)).starts_with("line 3: column 4:"), "{ending:?}");
+        // cut after line 5, with and without the line's ending
+        let cut = &fixture_lines()[..5];
+        for t in [text(cut), cut.join(ending)] {
+            assert!(at(t).starts_with("line 5: the file ends"), "{ending:?}");
+        }
         // two more blank lines before the `,Type,` row
         let mut lines = bad_type.clone();
         lines.insert(1, String::new());

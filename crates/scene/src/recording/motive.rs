@@ -37,22 +37,56 @@ struct Column {
     axis: String,
 }
 
-/// The one-based line on which a record starts. The reader places a record that follows
-/// blank lines at the first of them; the line terminators from there on are counted here.
-fn record_line(text: &str, p: &csv::Position) -> usize {
-    let rest = text.as_bytes().get(p.byte() as usize..).unwrap_or_default();
-    let mut skipped = 0;
-    let mut k = 0;
-    while let Some(&b) = rest.get(k) {
-        match b {
-            b'\r' if rest.get(k + 1) == Some(&b'\n') => k += 1,
-            b'\r' | b'\n' => {}
-            _ => break,
+/// Line numbers as an editor shows them: `\n`, `\r\n` and a lone `\r` each end a line.
+/// Records are asked for in file order, so one pass over the text serves them all.
+struct Lines<'a> {
+    text: &'a [u8],
+    /// Bytes counted so far.
+    at: usize,
+    /// The one-based line of byte `at`.
+    line: usize,
+}
+
+impl Lines<'_> {
+    /// Steps over one byte, or over `\r\n`.
+    fn step(&mut self) {
+        match self.text[self.at] {
+            b'\r' if self.text.get(self.at + 1) == Some(&b'\n') => {
+                self.at += 2;
+                self.line += 1;
+            }
+            b'\r' | b'\n' => {
+                self.at += 1;
+                self.line += 1;
+            }
+            _ => self.at += 1,
         }
-        skipped += 1;
-        k += 1;
     }
-    p.line() as usize + skipped
+
+    /// The last line of `text`: the one its last byte is on, or ends.
+    fn last_of(text: &[u8]) -> usize {
+        let mut lines = Lines { text, at: 0, line: 1 };
+        while lines.at < text.len() {
+            lines.step();
+        }
+        match text.last() {
+            Some(b'\r' | b'\n') => lines.line - 1,
+            _ => lines.line,
+        }
+    }
+
+    /// The line of a record the reader places at `byte`: the reader places a record that
+    /// follows blank lines at the first of them, so these are stepped over too.
+    fn of_record(&mut self, byte: usize) -> usize {
+        let end = byte.min(self.text.len());
+        while self.at < end {
+            self.step();
+        }
+        while self.at < self.text.len() && matches!(self.text[self.at], b'\r' | b'\n') {
+            self.step();
+        }
+        self.line
+    }
 }
 
 /// Parses a Motive CSV export into raw tracks (capture frame, metres).
@@ -70,12 +104,20 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         .flexible(true)
         .from_reader(text.as_bytes());
     let mut records = reader.records();
+    let mut lines = Lines {
+        text: text.as_bytes(),
+        at: 0,
+        line: 1,
+    };
     let mut next = |expect: &str| -> Result<Option<(usize, csv::StringRecord)>, SceneError> {
         match records.next() {
             None => Ok(None),
-            Some(Ok(r)) => Ok(Some((r.position().map_or(0, |p| record_line(text, p)), r))),
+            Some(Ok(r)) => Ok(Some((
+                r.position().map_or(0, |p| lines.of_record(p.byte() as usize)),
+                r,
+            ))),
             Some(Err(e)) => Err(SceneError::Header {
-                line: e.position().map_or(0, |p| record_line(text, p)),
+                line: e.position().map_or(0, |p| lines.of_record(p.byte() as usize)),
                 reason: format!("{expect}: {e}"),
             }),
         }
@@ -153,7 +195,7 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
     let axes = loop {
         let Some((line, r)) = next("a description row")? else {
             return Err(SceneError::Header {
-                line: text.lines().count(),
+                line: Lines::last_of(text.as_bytes()),
                 reason: "the file ends before the `Frame,Time (Seconds),...` row".into(),
             });
         };

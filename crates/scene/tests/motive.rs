@@ -837,3 +837,55 @@ fn lines_are_counted_across_blank_lines_and_crlf_endings() {
         );
     }
 }
+
+/// Furniture is placed by the median of its samples: the table off by 0.5 m in x and y in
+/// 200 of 450 frames is where the scene puts it; off in 250 of them, it is 0.707 m away.
+#[test]
+fn furniture_is_placed_by_the_median_of_its_samples() {
+    let scene = Scene::lab();
+    let moved = |off: usize, tolerance: f64| {
+        let mut t = take();
+        let table: Vec<Option<Point3>> = (0..FRAMES)
+            .map(|f| {
+                Some(if f < off {
+                    Point3::new(2.1, 2.0, 0.75)
+                } else {
+                    Point3::new(2.6, 2.5, 0.75)
+                })
+            })
+            .collect();
+        t.extra.push(("table".into(), table));
+        let params = ReadParams {
+            furniture_tolerance: tolerance,
+            ..ReadParams::default()
+        };
+        let rec = Recording::parse(&scene, motive(&scene, &t, &MOTIVE2).as_bytes(), &params).unwrap();
+        rec.warnings().iter().find_map(|w| match w {
+            Warning::FurnitureMoved { body, distance } if body == "table" => Some(*distance),
+            _ => None,
+        })
+    };
+    // its median lies exactly at the scene's placement (the file's 6 decimals hold it): 0 m
+    // off is not more than a tolerance of 0
+    assert_eq!(moved(200, 0.0), None);
+    let d = moved(250, 0.1).unwrap();
+    assert!((d - 0.5f64.hypot(0.5)).abs() < 1e-6, "{d}");
+}
+
+/// The tracks keep their bodies' names and the recording its frames' times; text that
+/// starts with a space and `P` is text, not C3D.
+#[test]
+fn tracks_keep_their_names_and_the_recording_its_times() {
+    let scene = Scene::lab();
+    let text = fixture_csv();
+    let raw = RawRecording::parse(text.as_bytes()).unwrap();
+    let rec = Recording::parse(&scene, text.as_bytes(), &ReadParams::default()).unwrap();
+    assert_eq!(rec.times(), raw.times);
+    assert_eq!(rec.n_frames(), 268);
+    assert_eq!(rec.person().name(), "Hip");
+    for o in scene.objects() {
+        assert_eq!(rec.object(o.object()).name(), o.body());
+    }
+    let e = RawRecording::parse(b" P,1\n").map(|_| ()).unwrap_err().to_string();
+    assert_eq!(e, "line 1: the header has no \"Format Version\"");
+}

@@ -1170,6 +1170,57 @@ mod tests {
         (0..n).map(|f| f as f64 / 120.0).collect()
     }
 
+    /// The anchor is the middle frame of the seen run (the earlier of two middles) and the
+    /// median of each coordinate; the run stops at the first unseen sample.
+    #[test]
+    fn an_anchor_is_the_middle_frame_and_the_median_of_its_run() {
+        let mut positions: Vec<Option<Point3>> = (0..20)
+            .map(|k| Some(Point3::new(k as f64, -(k as f64), (k % 3) as f64)))
+            .collect();
+        positions[14] = None;
+        // four seen, walked forwards: frames 10..=13
+        let (frame, p) = anchor(&positions, 10..20);
+        assert_eq!((frame, p), (11, Point3::new(12.0, -11.0, 1.0)));
+        // five, walked backwards from 9: frames 9, 8, 7, 6, 5
+        let (frame, p) = anchor(&positions, (0..10).rev().take(5));
+        assert_eq!((frame, p), (7, Point3::new(7.0, -7.0, 1.0)));
+    }
+
+    #[test]
+    fn a_trim_takes_samples_off_either_end_of_a_piece() {
+        let mut piece = (10, 20, 11);
+        trim(&mut piece, 10, 12);
+        assert_eq!(piece, (13, 20, 8));
+        trim(&mut piece, 18, 20);
+        assert_eq!(piece, (13, 17, 5));
+    }
+
+    /// A body moving at (0.5, −0.25, 0.1) m/s, seen at 120 Hz: two anchors' worth of frames
+    /// give that velocity, fewer give none.
+    #[test]
+    fn a_motion_is_the_anchor_and_the_velocity_to_the_next_anchor() {
+        let times = times(40);
+        let at = |t: f64| Point3::new(1.0 + 0.5 * t, 2.0 - 0.25 * t, 0.8 + 0.1 * t);
+        let positions: Vec<Option<Point3>> = times.iter().map(|&t| Some(at(t))).collect();
+        let frames: Vec<usize> = (20..30).collect();
+        let m = Motion::of(&positions, &times, &frames);
+        assert_eq!((m.frame, m.position), (22, at(times[22])));
+        for (v, expected) in m.velocity.iter().zip([0.5, -0.25, 0.1]) {
+            assert!((v - expected).abs() < 1e-9, "{:?}", m.velocity);
+        }
+        let later = m.at(0.5);
+        assert!(later.distance(at(times[22] + 0.5)) < 1e-9, "{later:?}");
+        // seen from its end backwards, the same velocity
+        let back: Vec<usize> = (10..=29).rev().collect();
+        let m = Motion::of(&positions, &times, &back);
+        assert_eq!(m.frame, 27);
+        assert!((m.velocity[0] - 0.5).abs() < 1e-9, "{:?}", m.velocity);
+        // nine frames are not two anchors' worth
+        let m = Motion::of(&positions, &times, &frames[..9]);
+        assert_eq!(m.velocity, [0.0; 3]);
+        assert_eq!(m.at(1.0), m.position);
+    }
+
     #[test]
     fn spikes_are_dropped_and_teleports_refused() {
         let p = |x: f64| Some(Point3::new(x, 1.0, 0.8));

@@ -1319,6 +1319,28 @@ mod tests {
         );
     }
 
+    /// At 120 Hz and 0.5 s the limit is 60 frames: a gap of 60 is filled along the line,
+    /// one of 61 is held and flagged.
+    #[test]
+    fn a_gap_of_exactly_the_limit_is_interpolated_without_a_warning() {
+        let params = ReadParams::default();
+        for (len, interpolated) in [(60, true), (61, false)] {
+            let mut w = Vec::new();
+            let mut v: Vec<Option<Point3>> = (0..200).map(|f| Some(Point3::new(f as f64, 0.0, 0.0))).collect();
+            for s in &mut v[50..50 + len] {
+                *s = None;
+            }
+            let t = fill_gaps("b", v, 120.0, &params, &mut w).unwrap();
+            assert_eq!(
+                t.positions()[80].x == 80.0,
+                interpolated,
+                "{len}: {:?}",
+                t.positions()[80]
+            );
+            assert_eq!(w.is_empty(), interpolated, "{len}: {w:?}");
+        }
+    }
+
     #[test]
     fn gaps_are_interpolated_up_to_the_limit_and_flagged_beyond() {
         let params = ReadParams::default(); // 0.5 s = 60 frames at 120 Hz

@@ -586,12 +586,17 @@ fn a_frame_rate_that_is_not_a_positive_number_is_an_error() {
     assert_eq!(with_rate("thirty"), "line 1: frame rate \"thirty\" is not a number");
 }
 
-/// The fixture with cell `column` (one-based) of line `line` (one-based) set to `value`.
-fn with_cell(line: usize, column: usize, value: &str) -> Vec<String> {
-    let mut lines = fixture_lines();
+/// Sets cell `column` (one-based) of line `line` (one-based) to `value`.
+fn set_cell(lines: &mut [String], line: usize, column: usize, value: &str) {
     let mut cells: Vec<&str> = lines[line - 1].split(',').collect();
     cells[column - 1] = value;
     lines[line - 1] = cells.join(",");
+}
+
+/// The fixture with cell `column` of line `line` set to `value`.
+fn with_cell(line: usize, column: usize, value: &str) -> Vec<String> {
+    let mut lines = fixture_lines();
+    set_cell(&mut lines, line, column, value);
     lines
 }
 
@@ -703,15 +708,11 @@ fn a_marker_position_is_checked_but_not_read() {
     // cup_blue's mean marker error (column 10) made a marker's X position
     let mut lines = fixture_lines();
     for (line, value) in [(3, "Marker"), (4, "cup_blue:Marker1"), (6, "Position"), (7, "X")] {
-        let mut cells: Vec<&str> = lines[line - 1].split(',').collect();
-        cells[9] = value;
-        lines[line - 1] = cells.join(",");
+        set_cell(&mut lines, line, 10, value);
     }
     let raw = parse_lines(&lines).unwrap();
     assert_eq!(raw.tracks, parse_lines(&fixture_lines()).unwrap().tracks);
-    let mut cells: Vec<&str> = lines[20].split(',').collect();
-    cells[9] = "x0.3";
-    lines[20] = cells.join(",");
+    set_cell(&mut lines, 21, 10, "x0.3");
     assert_eq!(
         error_of(&lines),
         "line 21, frame 13, column 10 (cup_blue:Marker1): \"x0.3\" is not a number"
@@ -732,9 +733,7 @@ fn with_times(frames: usize, rate: &str, start: f64, seconds: f64) -> Vec<String
         );
     for f in 0..frames {
         let time = format!("{:.6}", start + seconds * f as f64 / (frames - 1) as f64);
-        let mut cells: Vec<&str> = lines[7 + f].split(',').collect();
-        cells[1] = &time;
-        lines[7 + f] = cells.join(",");
+        set_cell(&mut lines, 8 + f, 2, &time);
     }
     lines
 }

@@ -47,7 +47,11 @@ struct Lines<'a> {
     line: usize,
 }
 
-impl Lines<'_> {
+impl<'a> Lines<'a> {
+    fn new(text: &'a [u8]) -> Lines<'a> {
+        Lines { text, at: 0, line: 1 }
+    }
+
     /// Steps over one byte, or over `\r\n`.
     fn step(&mut self) {
         match self.text[self.at] {
@@ -65,23 +69,26 @@ impl Lines<'_> {
 
     /// The last line of `text`: the one its last byte is on, or ends.
     fn last_of(text: &[u8]) -> usize {
-        let mut lines = Lines { text, at: 0, line: 1 };
-        while lines.at < text.len() {
-            lines.step();
-        }
+        let mut lines = Lines::new(text);
+        lines.advance_to(text.len());
         match text.last() {
             Some(b'\r' | b'\n') => lines.line - 1,
             _ => lines.line,
         }
     }
 
-    /// The line of a record the reader places at `byte`: the reader places a record that
-    /// follows blank lines at the first of them, so these are stepped over too.
-    fn of_record(&mut self, byte: usize) -> usize {
+    /// Steps up to `byte` (or the end of the text).
+    fn advance_to(&mut self, byte: usize) {
         let end = byte.min(self.text.len());
         while self.at < end {
             self.step();
         }
+    }
+
+    /// The line of a record the reader places at `byte`: the reader places a record that
+    /// follows blank lines at the first of them, so these are stepped over too.
+    fn of_record(&mut self, byte: usize) -> usize {
+        self.advance_to(byte);
         while self.at < self.text.len() && matches!(self.text[self.at], b'\r' | b'\n') {
             self.step();
         }
@@ -104,11 +111,7 @@ pub fn parse_motive_csv(text: &str) -> Result<RawRecording, SceneError> {
         .flexible(true)
         .from_reader(text.as_bytes());
     let mut records = reader.records();
-    let mut lines = Lines {
-        text: text.as_bytes(),
-        at: 0,
-        line: 1,
-    };
+    let mut lines = Lines::new(text.as_bytes());
     let mut next = |expect: &str| -> Result<Option<(usize, csv::StringRecord)>, SceneError> {
         match records.next() {
             None => Ok(None),

@@ -914,9 +914,7 @@ mod tests {
     /// A capture frame turned by 30°: its axes point 30° anticlockwise of the scene's.
     #[test]
     fn a_turned_capture_frame_turns_both_floor_axes() {
-        let mut spec = lab_spec();
-        spec.capture.yaw_deg = 30.0;
-        let s = Scene::try_from(spec).unwrap();
+        let s = build(&|s| s.capture.yaw_deg = 30.0).unwrap();
         let c = s.capture();
         assert!((c.yaw() - 30f64.to_radians()).abs() < 1e-15);
         let (sin, cos) = (0.5, 0.75f64.sqrt());
@@ -945,12 +943,7 @@ mod tests {
 
     #[test]
     fn bad_scenes_are_rejected_naming_the_field() {
-        let check = |edit: &dyn Fn(&mut SceneSpec), fragment: &str| {
-            let mut spec = lab_spec();
-            edit(&mut spec);
-            let e = Scene::try_from(spec).unwrap_err().to_string();
-            assert!(e.contains(fragment), "{e}");
-        };
+        let check = refused;
         check(&|s| s.room.width = -1.0, "room.width");
         check(&|s| s.grid.cell_size = 0.03, "grid.cell_size");
         check(&|s| s.furniture[0].center = (10.0, 1.0), "outside the room");

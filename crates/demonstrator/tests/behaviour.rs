@@ -174,3 +174,69 @@ fn bad_parameters_and_initial_states_are_errors() {
     style.export_every = 0;
     assert!(d.motive_csv(&scene, &style, &NoiseParams::default()).is_err());
 }
+
+#[test]
+fn objects_rest_inside_their_surfaces_apart_from_each_other_and_within_reach() {
+    let scene = Scene::lab();
+    // the longest reach a demonstrator draws
+    let reach = 0.8;
+    for seed in 30..42u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let n = d.n_frames();
+        let at = |o: hirl_scene::Object, f: usize| d.motion.objects[o.index()][f.min(n - 1)];
+        for e in &d.events {
+            let (surface, rest) = match e.kind {
+                EventKind::Grasp { object, from } => (from, at(object, e.frame.saturating_sub(1))),
+                EventKind::Release { object, to } => (to, at(object, e.frame + 1)),
+                EventKind::Zone { .. } => continue,
+            };
+            let hip = d.motion.person[e.frame].plane();
+            assert!(
+                hip.distance(rest.plane()) <= reach,
+                "seed {seed}: {e:?} {:.3} m from the hip",
+                hip.distance(rest.plane())
+            );
+            assert_eq!(
+                scene.surface_at(rest, 0.0, 1e-9),
+                Some(surface),
+                "seed {seed}: {e:?} at {rest:?}"
+            );
+        }
+        // before and after: every object on a level of its surface, its base at least its
+        // radius and 2 cm inside the edges, and clear of the others on the same level
+        for f in [0, n - 1] {
+            let state = d
+                .world_states
+                .iter()
+                .find(|s| s.start <= f && f <= s.end)
+                .unwrap()
+                .value;
+            for o in hirl_scene::Object::ALL {
+                let l = state.location(o);
+                let p = at(o, f);
+                let surface = scene.surface(l);
+                assert!(
+                    surface.levels().iter().any(|z| (p.z - z).abs() < 1e-9),
+                    "seed {seed}, frame {f}: {o} at {p:?}"
+                );
+                let r = scene.object(o).radius();
+                let inside = -surface.footprint().signed_distance(p.plane());
+                assert!(
+                    inside >= r + 0.02 - 1e-9,
+                    "seed {seed}, frame {f}: {o} {inside:.3} m inside the {l}"
+                );
+                for other in hirl_scene::Object::ALL {
+                    let q = at(other, f);
+                    if other == o || state.location(other) != l || (q.z - p.z).abs() > 0.05 {
+                        continue;
+                    }
+                    let gap = p.plane().distance(q.plane()) - r - scene.object(other).radius();
+                    assert!(
+                        gap >= 0.02 - 1e-9,
+                        "seed {seed}, frame {f}: {o} and {other} {gap:.3} m apart"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -226,6 +226,11 @@ fn exporting_every_kth_frame_thins_the_rows_and_states_the_lower_rate() {
         );
         assert_eq!(raw.times.len(), n.div_ceil(k), "every {k}");
         assert!(raw.warnings.is_empty(), "every {k}: {:?}", raw.warnings);
+        // the rows are numbered from 0 in steps of one
+        let first = rows.iter().position(|r| r[0] == "Frame").unwrap() + 1;
+        for (i, r) in rows[first..].iter().enumerate() {
+            assert_eq!(r[0], i.to_string(), "every {k}");
+        }
         let hip = raw_track(&scene, &raw, "Hip");
         for (i, p) in hip.iter().enumerate() {
             assert!((raw.times[i] - (i * k) as f64 / RATE_HZ).abs() < 1e-6);
@@ -446,6 +451,7 @@ fn a_jump_moves_a_body_by_the_drawn_size_for_at_most_the_drawn_frames() {
     let hip = raw_track(&scene, &raw, "Hip");
     let mut jumps = 0;
     let mut long = 0;
+    let mut highest = 0.0f64;
     let offsets: Vec<Point3> = hip
         .iter()
         .zip(&d.motion.person)
@@ -465,6 +471,7 @@ fn a_jump_moves_a_body_by_the_drawn_size_for_at_most_the_drawn_frames() {
             let horizontal = o.x.hypot(o.y);
             assert!((horizontal - 0.04).abs() < 3e-6, "frame {s}: {horizontal} m across");
             assert!(o.z.abs() <= 0.02 + 1e-6, "frame {s}: {} m up", o.z);
+            highest = highest.max(o.z.abs());
         }
     }
     let expected = 0.02 * d.n_frames() as f64;
@@ -473,6 +480,8 @@ fn a_jump_moves_a_body_by_the_drawn_size_for_at_most_the_drawn_frames() {
         "{jumps} jumps, about {expected:.0} expected"
     );
     assert!(long > 0 && long < jumps, "{long} of {jumps} jumps last two frames");
+    // up or down by up to half the size
+    assert!(highest > 0.016, "the highest jump {highest} m up or down");
 }
 
 #[test]

@@ -240,3 +240,118 @@ fn objects_rest_inside_their_surfaces_apart_from_each_other_and_within_reach() {
         }
     }
 }
+
+#[test]
+fn a_carried_object_keeps_its_place_ahead_of_the_walking_hip() {
+    let scene = Scene::lab();
+    for seed in 50..58u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let m = &d.motion;
+        let mut grasped = None;
+        let mut carries = 0;
+        for e in &d.events {
+            match e.kind {
+                EventKind::Grasp { object, .. } => grasped = Some((object, e.frame)),
+                EventKind::Release { object, .. } => {
+                    let Some((o, from)) = grasped.take() else {
+                        continue;
+                    };
+                    assert_eq!(o, object);
+                    // where the object is in the hip's frame while the hip walks:
+                    // forward, left, and its height less half the hip's
+                    let offsets: Vec<(f64, f64, f64)> = (from + 1..e.frame)
+                        .filter(|&f| m.person[f] != m.person[f - 1])
+                        .map(|f| {
+                            let (h, p) = (m.person[f], m.objects[o.index()][f]);
+                            let (s, c) = m.heading[f].sin_cos();
+                            let (dx, dy) = (p.x - h.x, p.y - h.y);
+                            (c * dx + s * dy, -s * dx + c * dy, p.z - 0.5 * h.z)
+                        })
+                        .collect();
+                    assert!(offsets.len() > 60, "seed {seed}: {} walking frames", offsets.len());
+                    let (fwd, left, _) = offsets[0];
+                    assert!(
+                        (0.25..0.35).contains(&fwd) && (-0.15..0.15).contains(&left),
+                        "seed {seed}: {:?}",
+                        offsets[0]
+                    );
+                    for x in &offsets {
+                        let d = (x.0 - offsets[0].0).abs() + (x.1 - offsets[0].1).abs() + (x.2 - offsets[0].2).abs();
+                        assert!(d < 1e-9, "seed {seed}: {o} at {x:?}, first at {:?}", offsets[0]);
+                    }
+                    carries += 1;
+                }
+                EventKind::Zone { .. } => {}
+            }
+        }
+        assert_eq!(carries, 2, "seed {seed}");
+    }
+}
+
+#[test]
+fn a_grasp_is_the_objects_first_move_and_a_release_its_arrival() {
+    let scene = Scene::lab();
+    for seed in 60..68u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        for e in &d.events {
+            match e.kind {
+                EventKind::Grasp { object, .. } => {
+                    let track = &d.motion.objects[object.index()];
+                    assert_ne!(track[e.frame], track[e.frame - 1], "seed {seed}: {e:?}");
+                }
+                EventKind::Release { object, .. } => {
+                    let track = &d.motion.objects[object.index()];
+                    assert_ne!(track[e.frame], track[e.frame - 1], "seed {seed}: {e:?}");
+                    assert_eq!(track[e.frame], track[e.frame + 1], "seed {seed}: {e:?}");
+                    // set down smoothly: its last step is short
+                    let (a, b) = (track[e.frame - 1], track[e.frame]);
+                    let step = ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
+                    assert!(step < 0.01, "seed {seed}: {e:?}, last step {step:.4} m");
+                }
+                EventKind::Zone { .. } => {}
+            }
+        }
+    }
+}
+
+#[test]
+fn the_hip_crosses_a_zone_threshold_cleanly_or_keeps_away_from_it() {
+    // within 2 cm of a threshold (a circle's radius, or the radius plus the hysteresis) the
+    // hip stays at most 18 frames and leaves on the other side
+    let scene = Scene::lab();
+    let mut crossings = 0;
+    for seed in 70..82u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let hips = &d.motion.person;
+        for z in &hirl_scene::Zone::ALL[..3] {
+            let c = scene.zone_circle(*z).unwrap();
+            for thr in [c.radius, c.radius + scene.zone_hysteresis()] {
+                let gap: Vec<f64> = hips.iter().map(|h| c.center.distance(h.plane()) - thr).collect();
+                let near: Vec<bool> = gap.iter().map(|g| g.abs() <= 0.02).collect();
+                let mut f = 0;
+                while f < near.len() {
+                    if !near[f] {
+                        f += 1;
+                        continue;
+                    }
+                    let start = f;
+                    while f < near.len() && near[f] {
+                        f += 1;
+                    }
+                    assert!(start > 0 && f < near.len(), "seed {seed}: {z} at the start or end");
+                    assert!(
+                        f - start <= 18,
+                        "seed {seed}: {} frames near {z} from {start}",
+                        f - start
+                    );
+                    assert!(
+                        gap[start - 1].signum() != gap[f].signum(),
+                        "seed {seed}: turns back at {z} near frame {start}"
+                    );
+                    crossings += 1;
+                }
+            }
+        }
+    }
+    assert!(crossings > 24, "{crossings} crossings");
+}

@@ -347,6 +347,155 @@ mod tests {
     }
 
     #[test]
+    fn a_corner_is_cut_by_a_quadratic_curve_of_the_corner_length() {
+        // a right angle at (1, 0): the curve runs from 0.3 m before to 0.3 m after it
+        let route = [Point::new(0.0, 0.0), Point::new(1.0, 0.0), Point::new(1.0, 1.0)];
+        let pts = rounded_once(&route, 0.3);
+        assert_eq!(pts[0], route[0]);
+        assert!(pts.last().unwrap().distance(route[2]) < 1e-12);
+        assert!(
+            pts.windows(2)
+                .all(|w| w[0].distance(w[1]) <= 0.01 + 1e-9 && w[0].distance(w[1]) > 1e-9)
+        );
+        // the curve's middle, a quarter of the way from the corner to the chord's ends'
+        // sum: 0.3 · √2 / 4 from the corner
+        let closest = pts.iter().map(|p| p.distance(route[1])).fold(f64::INFINITY, f64::min);
+        assert!((closest - 0.3 * 2f64.sqrt() / 4.0).abs() < 1e-3, "{closest}");
+        // straight up to 0.3 m before the corner and from 0.3 m after it
+        for p in &pts {
+            if p.x < 0.7 - 1e-9 {
+                assert!(p.y.abs() < 1e-12, "{p:?}");
+            }
+            if p.y > 0.3 + 1e-9 {
+                assert!((p.x - 1.0).abs() < 1e-12, "{p:?}");
+            }
+            if p.x > 0.7 + 1e-9 && p.y < 0.3 - 1e-9 {
+                assert!(p.x < 1.0 && p.y > 0.0, "inside the corner: {p:?}");
+            }
+        }
+        // a short leg limits the cut to 45 % of it
+        let short = [Point::new(0.0, 0.0), Point::new(0.2, 0.0), Point::new(0.2, 1.0)];
+        let pts = rounded_once(&short, 0.3);
+        assert!(pts.iter().all(|p| p.x >= 0.2 * 0.55 - 1e-9 || p.y.abs() < 1e-12));
+        assert!(pts.iter().any(|p| p.y > 0.0 && p.y < 0.09 && p.x < 0.2));
+        // no corner length: the polyline itself, densely sampled
+        let pts = rounded_once(&route, 0.0);
+        assert!(pts.iter().any(|p| p.distance(route[1]) < 1e-12));
+        assert!(pts.iter().all(|p| p.y.abs() < 1e-12 || (p.x - 1.0).abs() < 1e-12));
+    }
+
+    #[test]
+    fn a_corner_is_rounded_less_where_the_curve_would_come_near_furniture() {
+        let scene = Scene::lab();
+        // around the table's lower left corner (2.0, 2.1), 0.21 m off both sides
+        let route = [Point::new(1.79, 3.0), Point::new(1.79, 1.89), Point::new(2.6, 1.89)];
+        let body = 0.2;
+        let wide = rounded(&scene, &route, 0.8, body);
+        assert!(wide.iter().all(|p| is_free(&scene, *p, body)));
+        // the full cut would come within 0.2 m of the table; the one taken is smaller but
+        // still a curve
+        let full = rounded_once(&route, 0.8);
+        assert!(!full.iter().all(|p| is_free(&scene, *p, body)));
+        let closest = |pts: &[Point]| pts.iter().map(|p| p.distance(route[1])).fold(f64::INFINITY, f64::min);
+        assert!(
+            closest(&wide) > 1e-3 && closest(&wide) < closest(&full),
+            "{} against {}",
+            closest(&wide),
+            closest(&full)
+        );
+        // in the open the full cut is kept
+        let open = [Point::new(1.0, 1.0), Point::new(1.0, 1.5), Point::new(1.4, 1.5)];
+        assert_eq!(rounded(&scene, &open, 0.15, body), rounded_once(&open, 0.15));
+    }
+
+    #[test]
+    fn a_route_is_straight_in_the_open_and_otherwise_keeps_its_clearance() {
+        let scene = Scene::lab();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let (a, b) = (Point::new(1.0, 1.0), Point::new(1.2, 3.6));
+        assert_eq!(route(&scene, a, b, 0.25, &mut rng).unwrap(), vec![a, b]);
+        for (from, to) in [
+            (Point::new(1.5, 2.5), Point::new(3.55, 2.5)),
+            (Point::new(2.6, 1.6), Point::new(1.5, 3.5)),
+            (Point::new(1.0, 1.0), Point::new(3.5, 3.5)),
+        ] {
+            let r = route(&scene, from, to, 0.25, &mut rng).unwrap();
+            assert_eq!((r[0], *r.last().unwrap()), (from, to));
+            for w in r.windows(2) {
+                for f in scene.furniture() {
+                    assert!(
+                        !f.footprint().inflate(0.24).segment_crosses(w[0], w[1]),
+                        "{w:?} through {}",
+                        f.name()
+                    );
+                }
+            }
+            // a detour round the furniture, not a wander: the longest, from one side of the
+            // table to the other, is 3.30 m against 2.05 m straight
+            let length: f64 = r.windows(2).map(|w| w[0].distance(w[1])).sum();
+            assert!(length >= from.distance(to));
+            assert!(length < from.distance(to) * 1.7, "{length}");
+        }
+    }
+
+    #[test]
+    fn a_walk_starts_and_ends_at_rest_and_keeps_its_limits() {
+        let scene = Scene::lab();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (a, b) = (Point::new(1.5, 2.5), Point::new(3.55, 2.5));
+        let dense = rounded(&scene, &route(&scene, a, b, 0.25, &mut rng).unwrap(), 0.35, 0.2);
+        let g = gait();
+        let dt = 1.0 / 120.0;
+        let mut phase = 0.3;
+        let poses = walk(&dense, &g, dt, None, 1.0, &mut phase);
+        assert!(phase > 0.3, "the gait's phase is carried on");
+        // the first pose one frame after the start, still near it
+        assert!(poses[0].hip.plane().distance(a) < 0.03);
+        let last = poses.last().unwrap();
+        assert_eq!(last.hip, Point3::new(b.x, b.y, g.hip_height));
+        // the hip bobs and sways within its amplitudes
+        for p in &poses {
+            assert!((p.hip.z - g.hip_height).abs() <= g.bob + 1e-12);
+            let off = dense
+                .iter()
+                .map(|q| q.distance(p.hip.plane()))
+                .fold(f64::INFINITY, f64::min);
+            assert!(off <= g.sway + 0.006, "{off} m off the path");
+        }
+        let bob = poses.iter().map(|p| (p.hip.z - g.hip_height).abs()).fold(0.0, f64::max);
+        assert!(bob > 0.8 * g.bob, "bob {bob}");
+        // the heading turns at most TURN_RATE per second
+        for w in poses.windows(2) {
+            let mut d = w[1].heading - w[0].heading;
+            d = (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            assert!(d.abs() <= TURN_RATE * dt + 1e-12, "{d} rad in a frame");
+        }
+        assert!((poses[0].heading - 1.0).abs() <= TURN_RATE * dt + 1e-12);
+        // the path's own speed (sway left out): it speeds up and slows down within the
+        // gait's acceleration, at rest at both ends, below the preferred speed
+        let along: Vec<f64> = poses
+            .iter()
+            .map(|p| {
+                let (k, _) = dense
+                    .iter()
+                    .enumerate()
+                    .map(|(k, q)| (k, q.distance(p.hip.plane())))
+                    .min_by(|x, y| x.1.total_cmp(&y.1))
+                    .unwrap();
+                dense[..=k].windows(2).map(|w| w[0].distance(w[1])).sum::<f64>()
+            })
+            .collect();
+        let speed: Vec<f64> = along.windows(13).map(|w| (w[12] - w[0]) / (12.0 * dt)).collect();
+        assert!(speed[0] < 0.15, "{}", speed[0]);
+        assert!(*speed.last().unwrap() < 0.15, "{}", speed.last().unwrap());
+        let top = speed.iter().copied().fold(0.0, f64::max);
+        assert!(top <= g.speed * 1.02 && top > 0.8 * g.speed, "{top}");
+        // 1/2 a t² = s: from rest to the top speed takes at least speed / accel
+        let reach_top = speed.iter().position(|v| *v > 0.95 * top).unwrap() as f64 * dt;
+        assert!(reach_top >= 0.9 * 0.95 * top / g.accel, "top speed after {reach_top} s");
+    }
+
+    #[test]
     fn a_hesitation_stops_the_walk_for_its_duration() {
         let path: Vec<Point> = (0..=200).map(|k| Point::new(0.5 + 0.01 * k as f64, 1.0)).collect();
         let mut phase = 0.0;

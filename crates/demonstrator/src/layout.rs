@@ -170,6 +170,25 @@ mod tests {
             assert!(spots.len() >= 4, "{l}: {}", spots.len());
             for s in &spots {
                 assert_eq!(scene.zone_at(*s), l.zone().unwrap());
+                // 1 cm more room than walking needs, from every piece of furniture (the
+                // table's chairs too) and the walls
+                assert!(is_free(&scene, *s, body.clearance + 0.01), "{l}: {s:?}");
+                // on the surface's rectangle grown by the stand-off (farther at its corners)
+                let ring = scene.surface(l).footprint().signed_distance(*s);
+                assert!(
+                    ring >= body.stand_off - 1e-9 && ring <= body.stand_off * 2f64.sqrt() + 1e-9,
+                    "{l}: {s:?} {ring} m off"
+                );
+            }
+            // standing 1 cm farther off than the clearance is the least a spot needs: a ring
+            // closer than that keeps only its corners
+            for stand_off in [0.25, 0.3, 0.309] {
+                let near = spots_around(&scene, l, &Body { stand_off, ..body });
+                assert!(near.len() < spots.len(), "{l}: {stand_off}");
+                for s in near {
+                    let gap = scene.surface(l).footprint().signed_distance(s);
+                    assert!(gap >= body.clearance + 0.01 - 1e-9, "{l}: {s:?} {gap} m off");
+                }
             }
             let slot = free_slot(&scene, l, Object::Jug, &[], &body, None, &mut rng).unwrap();
             assert!(scene.surface(l).footprint().contains(slot.at.plane()));

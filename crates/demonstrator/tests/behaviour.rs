@@ -355,3 +355,42 @@ fn the_hip_crosses_a_zone_threshold_cleanly_or_keeps_away_from_it() {
     }
     assert!(crossings > 24, "{crossings} crossings");
 }
+
+#[test]
+fn a_place_is_taken_near_an_edge_and_near_the_way_the_person_comes() {
+    let scene = Scene::lab();
+    // how far inside the table the objects of the initial state stand beyond their radius,
+    // and per carry how much farther the person walks (straight) to the place than to the
+    // nearest point 0.3 m off the surface
+    let (mut start, mut extra) = (Vec::new(), Vec::new());
+    for seed in 100..140u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let m = &d.motion;
+        let table = scene.surface(Location::Table).footprint();
+        for o in hirl_scene::Object::ALL {
+            if d.initial.location(o) == Location::Table {
+                let p = m.objects[o.index()][0];
+                start.push(-table.signed_distance(p.plane()) - scene.object(o).radius());
+            }
+        }
+        let mut walk_from = None;
+        for e in &d.events {
+            match e.kind {
+                EventKind::Grasp { .. } => walk_from = Some(m.person[e.frame].plane()),
+                EventKind::Release { to, .. } => {
+                    if let Some(from) = walk_from.take() {
+                        let nearest = (scene.surface(to).footprint().signed_distance(from) - 0.3).max(0.0);
+                        extra.push(from.distance(m.person[e.frame].plane()) - nearest);
+                    }
+                }
+                EventKind::Zone { .. } => {}
+            }
+        }
+    }
+    assert_eq!((start.len(), extra.len()), (140, 80));
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    // measured: 0.057 m and 0.090 m; a place drawn evenly among those within reach gives
+    // 0.111 m, one that ignores where the person comes from 0.31 m
+    assert!(mean(&start) < 0.085, "{:.3} m inside the edge", mean(&start));
+    assert!(mean(&extra) < 0.2, "{:.3} m farther", mean(&extra));
+}

@@ -293,7 +293,211 @@ pub fn initial_near_goal(scene: &Scene, task: Task, moves: usize, rng: &mut impl
 #[cfg(test)]
 mod tests {
     use super::*;
+    use hirl_scene::Color;
     use rand::SeedableRng;
+
+    fn chacha(seed: u64) -> rand_chacha::ChaCha8Rng {
+        rand_chacha::ChaCha8Rng::seed_from_u64(seed)
+    }
+
+    /// A demonstrator that weighs only walking, one metre per point of score.
+    fn walker(scene: &Scene) -> Personality {
+        Personality {
+            kind_bias: [0.0; 3],
+            color_weight: 0.0,
+            distance_weight: 1.0,
+            temperature: 0.0,
+            ..Personality::sample(scene, &mut chacha(0))
+        }
+    }
+
+    /// Everything on the big shelf, away from every zone: table for one wants one of each
+    /// kind brought, so every object is a candidate, each to the table.
+    fn all_on_the_big_shelf() -> WorldState {
+        WorldState::new([Location::BigShelf; 10], Zone::Away).unwrap()
+    }
+
+    fn choose(scene: &Scene, p: &Personality, positions: &[Point; 10], rng: &mut impl Rng) -> Object {
+        let goal = Task::TableForOne.goal();
+        let hip = Point::new(1.0, 1.0);
+        let (o, to) = next_move(scene, &goal, &all_on_the_big_shelf(), hip, positions, p, rng).unwrap();
+        assert_eq!(to, Location::Table);
+        o
+    }
+
+    #[test]
+    fn the_next_carry_is_the_shortest_walk_from_the_hip_by_the_object_to_its_place() {
+        let scene = Scene::lab();
+        let far = Point::new(0.3, 3.5);
+        let mut positions = [far; 10];
+        // at the hip but 2.19 m from the table, against 3.54 m away but 1.35 m from it
+        positions[Object::Bowl.index()] = Point::new(1.0, 1.0);
+        positions[Object::Cup(Color::Red).index()] = Point::new(3.5, 3.5);
+        assert_eq!(
+            choose(&scene, &walker(&scene), &positions, &mut chacha(1)),
+            Object::Bowl
+        );
+        // the walk counts as much as the distance weight says: against a liking for cups of
+        // 3 points, a cup 2.9 m farther is still taken, one 3.1 m farther is not
+        let p = Personality {
+            kind_bias: [3.0, 0.0, 0.0],
+            ..walker(&scene)
+        };
+        let hip = Point::new(1.0, 1.0);
+        let table = scene.surface(Location::Table).footprint().center();
+        for (farther, taken) in [(2.9, Object::Cup(Color::Red)), (3.1, Object::Bowl)] {
+            // the bowl at the hip; the red cup on the ellipse with foci at the hip and the
+            // table whose walk is `farther` longer, at the end of its minor axis
+            let focal = hip.distance(table) / 2.0;
+            let b = ((focal + farther / 2.0).powi(2) - focal.powi(2)).sqrt();
+            let (mid, normal) = (hip.lerp(table, 0.5), Point::new(hip.y - table.y, table.x - hip.x));
+            let cup = Point::new(
+                mid.x + normal.x / (2.0 * focal) * b,
+                mid.y + normal.y / (2.0 * focal) * b,
+            );
+            assert!((hip.distance(cup) + cup.distance(table) - 2.0 * focal - farther).abs() < 1e-9);
+            let mut at = [Point::new(1.0, 9.0); 10];
+            at[Object::Bowl.index()] = hip;
+            at[Object::Cup(Color::Red).index()] = cup;
+            assert_eq!(choose(&scene, &p, &at, &mut chacha(2)), taken, "{farther} m farther");
+        }
+    }
+
+    #[test]
+    fn with_walks_alike_the_liked_kind_then_the_liked_colour_goes_first() {
+        let scene = Scene::lab();
+        let positions = [Point::new(0.9, 2.5); 10];
+        let plates = Personality {
+            kind_bias: [0.0, 0.2, 0.0],
+            ..walker(&scene)
+        };
+        assert_eq!(
+            choose(&scene, &plates, &positions, &mut chacha(3)).kind(),
+            ObjectKind::Plate
+        );
+        // red first, then green, pink, blue; the jug and the bowl disliked
+        let red = Personality {
+            kind_bias: [0.0, 0.0, -1.0],
+            color_rank: [3, 2, 0, 1],
+            color_weight: 0.2,
+            ..walker(&scene)
+        };
+        assert_eq!(
+            choose(&scene, &red, &positions, &mut chacha(4)).color(),
+            Some(Color::Red)
+        );
+        // the favourite colour among cups only
+        let cups = Personality {
+            kind_bias: [0.5, 0.0, 0.0],
+            ..red.clone()
+        };
+        assert_eq!(
+            choose(&scene, &cups, &positions, &mut chacha(5)),
+            Object::Cup(Color::Red)
+        );
+    }
+
+    #[test]
+    fn a_noisy_choice_takes_each_candidate_by_its_softmax_share() {
+        // Gumbel noise of scale T on each score: the larger wins with probability
+        // 1 / (1 + e^{−Δ/T})
+        let scene = Scene::lab();
+        let t = 0.3;
+        let p = Personality {
+            temperature: t,
+            ..walker(&scene)
+        };
+        let hip = Point::new(1.0, 1.0);
+        let table = scene.surface(Location::Table).footprint().center();
+        let mut positions = [Point::new(1.0, 9.0); 10];
+        positions[Object::Jug.index()] = hip;
+        positions[Object::Bowl.index()] = Point::new(1.0, 0.9);
+        let walk = |o: Point| hip.distance(o) + o.distance(table);
+        let delta = walk(positions[Object::Bowl.index()]) - walk(hip);
+        assert!(delta > 0.05 && delta < 0.3, "{delta}");
+        let want = 1.0 / (1.0 + (-delta / t).exp());
+        let mut rng = chacha(6);
+        let draws = 6000;
+        let jugs = (0..draws)
+            .filter(|_| choose(&scene, &p, &positions, &mut rng) == Object::Jug)
+            .count() as f64
+            / draws as f64;
+        assert!((jugs - want).abs() < 0.025, "{jugs:.3} against {want:.3}");
+    }
+
+    #[test]
+    fn gumbel_noise_has_the_standard_gumbel_moments() {
+        let mut rng = chacha(7);
+        let n = 40_000;
+        let x: Vec<f64> = (0..n).map(|_| gumbel(&mut rng)).collect();
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        // Euler's constant and π² / 6
+        assert!((mean - 0.577_215_7).abs() < 0.03, "mean {mean}");
+        assert!(
+            (var - std::f64::consts::PI.powi(2) / 6.0).abs() < 0.08,
+            "variance {var}"
+        );
+        // P(G ≤ 0) = e^{−1}
+        let below = x.iter().filter(|v| **v <= 0.0).count() as f64 / n as f64;
+        assert!((below - (-1f64).exp()).abs() < 0.01, "{below}");
+    }
+
+    #[test]
+    fn a_shelf_is_picked_by_the_persons_odds_among_those_that_accept_the_kind() {
+        let scene = Scene::lab();
+        let p = Personality {
+            small_shelf: [0.8, 0.8, 0.3],
+            ..walker(&scene)
+        };
+        let mut rng = chacha(8);
+        let draws = 4000;
+        for (kind, small) in [
+            (ObjectKind::Cup, 0.8),
+            (ObjectKind::JugBowl, 0.3),
+            (ObjectKind::Plate, 0.0),
+        ] {
+            let share = (0..draws)
+                .filter(|_| pick_shelf(&scene, kind, &p, &mut rng) == Some(Location::SmallShelf))
+                .count() as f64
+                / draws as f64;
+            assert!((share - small).abs() < 0.025, "{kind:?}: {share:.3} on the small shelf");
+        }
+        assert_eq!(
+            pick_shelf(&scene, ObjectKind::Plate, &p, &mut rng),
+            Some(Location::BigShelf)
+        );
+    }
+
+    #[test]
+    fn a_person_is_drawn_within_human_ranges_and_every_colour_order_occurs() {
+        let scene = Scene::lab();
+        let mut rng = chacha(9);
+        let radius = scene.person().radius;
+        let mut orders = std::collections::BTreeSet::new();
+        let mut fav = [0usize; 4];
+        for _ in 0..600 {
+            let p = Personality::sample(&scene, &mut rng);
+            let b = p.body;
+            assert!((0.03..0.08).contains(&(b.clearance - radius)), "{b:?}");
+            assert!((0.02..0.06).contains(&(b.stand_off - b.clearance)), "{b:?}");
+            assert!((0.70..0.80).contains(&b.reach), "{b:?}");
+            let g = p.gait;
+            assert!((1.0..1.35).contains(&g.speed), "{g:?}");
+            assert!((0.92..1.05).contains(&g.hip_height), "{g:?}");
+            assert!((0.85..1.0).contains(&g.stride_hz), "{g:?}");
+            let mut ranks = p.color_rank;
+            ranks.sort_unstable();
+            assert_eq!(ranks, [0, 1, 2, 3]);
+            orders.insert(p.color_rank);
+            fav[p.color_rank.iter().position(|r| *r == 0).unwrap()] += 1;
+            assert!(p.handling_s.0 < p.handling_s.1 && p.pause_s.0 < p.pause_s.1);
+        }
+        assert_eq!(orders.len(), 24, "every order of the four colours");
+        for n in fav {
+            assert!((110..190).contains(&n), "a colour favourite {n} times of 600");
+        }
+    }
 
     #[test]
     fn initial_states_respect_the_shelves_and_the_goal() {

@@ -394,3 +394,101 @@ fn a_place_is_taken_near_an_edge_and_near_the_way_the_person_comes() {
     assert!(mean(&start) < 0.085, "{:.3} m inside the edge", mean(&start));
     assert!(mean(&extra) < 0.2, "{:.3} m farther", mean(&extra));
 }
+
+/// Runs of frames in which `still(f)` holds, as (start, length).
+fn still_runs(n: usize, still: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    let mut f = 0;
+    while f < n {
+        if !still(f) {
+            f += 1;
+            continue;
+        }
+        let start = f;
+        while f < n && still(f) {
+            f += 1;
+        }
+        out.push((start, f - start));
+    }
+    out
+}
+
+#[test]
+fn the_person_stands_before_starting_hesitates_now_and_then_and_lifts_in_an_arc() {
+    let scene = Scene::lab();
+    let (mut walks, mut hesitations) = (0, 0);
+    let (mut arcs, mut lifts) = (Vec::new(), 0);
+    for seed in 200..240u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let m = &d.motion;
+        let n = d.n_frames();
+        // 0.3 s at least before the first move or turn
+        assert!(
+            (1..36).all(|f| m.person[f] == m.person[0] && m.heading[f] == m.heading[0]),
+            "seed {seed}: moves in the first 0.3 s"
+        );
+        // a hesitation: the hip stops while walking (it moves in the frames on both sides)
+        // for 0.4 to 1.5 s
+        let hip_still = |f: usize| f > 0 && m.person[f] == m.person[f - 1];
+        let runs = still_runs(n, hip_still);
+        for w in runs.windows(2) {
+            // between two stands: one walk (with its hesitations)
+            let gap = w[1].0 - (w[0].0 + w[0].1);
+            if gap > 30 {
+                walks += 1;
+            }
+        }
+        for &(start, len) in &runs {
+            let moving_before = start >= 2 && !hip_still(start - 1);
+            let moving_after = start + len < n && !hip_still(start + len);
+            let heading_still = (start..start + len).all(|f| m.heading[f] == m.heading[start]);
+            if moving_before && moving_after && heading_still && len > 10 {
+                assert!(
+                    (47..=181).contains(&len),
+                    "seed {seed}: a stop of {len} frames at {start}"
+                );
+                hesitations += 1;
+            }
+        }
+        // a lift: from the object's place to the hand in a straight line across, raised
+        // in the middle by 6 cm
+        for e in &d.events {
+            let EventKind::Grasp { object, .. } = e.kind else {
+                continue;
+            };
+            let track = &m.objects[object.index()];
+            let from = track[e.frame - 1];
+            let mut last = e.frame;
+            while m.person[last + 1] == m.person[e.frame] && m.heading[last + 1] == m.heading[e.frame] {
+                last += 1;
+            }
+            let to = track[last];
+            // (the part of the way across measures the progress: skip lifts nearly straight up)
+            let across = from.plane().distance(to.plane());
+            lifts += 1;
+            if across < 0.1 {
+                continue;
+            }
+            let rise = (e.frame..=last)
+                .map(|f| {
+                    let p = track[f];
+                    let t = from.plane().distance(p.plane()) / across;
+                    p.z - (from.z + t * (to.z - from.z))
+                })
+                .fold(f64::NEG_INFINITY, f64::max);
+            arcs.push(rise);
+        }
+    }
+    // a hesitation splits its walk in two; odds of 3–15 % per walk (measured: 7 in 160)
+    let walks = walks - hesitations;
+    assert!(walks > 100, "{walks} walks");
+    let share = hesitations as f64 / walks as f64;
+    assert!(
+        hesitations > 0 && share < 0.2,
+        "{hesitations} hesitations in {walks} walks"
+    );
+    assert!(arcs.len() * 2 > lifts, "{} of {lifts} lifts measured", arcs.len());
+    for rise in arcs {
+        assert!((0.059..=0.0601).contains(&rise), "a lift raised by {rise:.4} m");
+    }
+}

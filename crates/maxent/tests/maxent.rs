@@ -527,6 +527,18 @@ fn stationarity_is_looked_for_only_while_steps_remain() {
     assert!(k > demos.iter().map(|d| d.states().len()).max().unwrap(), "k = {k}");
     assert_eq!(stationary_at(k + 1), Some(k));
     assert_eq!(stationary_at(k), None);
+    // the fast kernels compute only what the demonstrations can reach, so the step may
+    // differ, but never one with no step left
+    for kernel in [Kernel::Auto, Kernel::Extended] {
+        let at = |horizon: usize| {
+            let params = MaxEntParams::new(horizon).kernel(kernel);
+            let problem = MaxEntProblem::new(&grid, &features, &demos, &params).unwrap();
+            problem.evaluate(&theta).unwrap().stationary_at[0]
+        };
+        let k = at(200).expect("stationary within 200 steps");
+        assert_eq!(at(k + 1), Some(k), "{kernel:?}");
+        assert_eq!(at(k), None, "{kernel:?}");
+    }
 }
 
 #[test]
@@ -1025,4 +1037,35 @@ fn a_horizon_whose_tables_cannot_be_allocated_is_an_error_not_an_abort() {
             .unwrap_err()
             .to_string()
     );
+}
+
+#[test]
+fn a_goals_absorbed_mass_and_the_step_found_stationary_agree_across_kernels() {
+    let (grid, features, demos) = walled_grid_to_one_goal();
+    let goal = demos[0].goal().unwrap().index();
+    let theta = vec![3.0; features.n_features()];
+    let run =
+        |kernel: Kernel| MaxEntProblem::new(&grid, &features, &demos, &MaxEntParams::new(200).kernel(kernel)).unwrap();
+    let log = run(Kernel::LogSpace);
+    let want = log.distributions(&theta, 0).unwrap();
+    let at = log.evaluate(&theta).unwrap().stationary_at;
+    for kernel in [Kernel::Auto, Kernel::Extended] {
+        let p = run(kernel);
+        // the same test of stationarity, `tol · (1 + |V|)`, in every kernel
+        assert_eq!(p.evaluate(&theta).unwrap().stationary_at, at, "{kernel:?}");
+        let got = p.distributions(&theta, 0).unwrap();
+        assert_eq!(got.states.len(), want.states.len());
+        let mut absorbed = 0.0;
+        for (t, (a, b)) in got.states.iter().zip(&want.states).enumerate() {
+            // (each kernel takes over its own stationary policy, equal within the tolerance)
+            assert_close_all(&format!("{kernel:?} D_{t}"), a, b, 1e-9);
+            // the goal keeps what reaches it: every row holds all the mass
+            let total: f64 = a.iter().sum();
+            assert!((total - 1.0).abs() < 1e-10, "{kernel:?} t {t}: {total}");
+            assert!(a[goal] >= absorbed - 1e-15, "{kernel:?} t {t}");
+            absorbed = a[goal];
+        }
+        // walks of a few dozen steps: nearly all of it by the horizon
+        assert!(absorbed > 0.99, "{kernel:?}: {absorbed}");
+    }
 }

@@ -782,3 +782,191 @@ pub(crate) fn forward(
         *a += v;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::Dynamics;
+    use crate::features::FeatureKind;
+    use crate::grid::Grid8;
+    use crate::kernel::extended::links;
+    use crate::kernel::log_sum_exp;
+    use hirl_mdp::StateId;
+
+    /// The graph of `grid`, its fixed nodes and the plain kernel's rewards for state
+    /// rewards `r` (`None` when they do not fit the window).
+    fn setup(grid: &Grid8, r: &[f64]) -> (Graph, Vec<bool>, Option<PlainRewards>) {
+        let d = Dynamics::compile(grid);
+        let g = Graph::build(&d, FeatureKind::State);
+        let mut fixed = d.terminal.clone();
+        fixed.push(true);
+        let mut best = r.to_vec();
+        best.push(0.0);
+        let (out, inc) = links(&g, &g.edge_mult);
+        let rw = PlainRewards::new(&g, &fixed, &best, out, inc, None);
+        (g, fixed, rw)
+    }
+
+    /// `V_k` by `V_k(s) = r(s) + ln Σ_e w_e exp V_{k−1}(s'_e)`, fixed nodes at 0 and the
+    /// goal's value kept at 0.
+    fn log_space(g: &Graph, fixed: &[bool], goal: Option<usize>, r: &[f64], k_max: usize) -> Vec<Vec<f64>> {
+        let mut v = vec![vec![0.0; g.n_nodes]];
+        for k in 1..=k_max {
+            let prev = &v[k - 1];
+            let cur = (0..g.n_nodes)
+                .map(|s| {
+                    if fixed[s] || Some(s) == goal {
+                        return 0.0;
+                    }
+                    let terms: Vec<f64> = g
+                        .edges(s)
+                        .filter(|&e| g.edge_mult[e] > 0.0)
+                        .map(|e| g.edge_mult[e].ln() + prev[g.edge_next[e] as usize])
+                        .collect();
+                    r[s] + log_sum_exp(&terms)
+                })
+                .collect();
+            v.push(cur);
+        }
+        v
+    }
+
+    #[test]
+    fn a_reward_too_far_below_the_best_is_left_to_the_extended_kernel() {
+        // μ̂ = e^{r − q ln 2} must be at least 2^-900 (623.8 nats below the top)
+        let grid = Grid8::new(3, 3).unwrap();
+        for (low, fits) in [(-600.0, true), (-620.0, true), (-630.0, false), (-700.0, false)] {
+            let mut r = vec![0.0; 9];
+            r[4] = low;
+            assert_eq!(setup(&grid, &r).2.is_some(), fits, "{low} nats");
+        }
+        // the fixed nodes (the sink at least) have μ̂ = 2^-q: a best reward of 620 nats
+        // fits, one of 630 does not
+        let (_, _, rw) = setup(&grid, &[620.0; 9]);
+        assert_eq!(rw.unwrap().q, (620.0 / std::f64::consts::LN_2).ceil() as i64);
+        assert!(setup(&grid, &[630.0; 9]).2.is_none());
+    }
+
+    #[test]
+    fn values_of_a_lattice_and_of_a_goal_are_those_of_the_log_space_recursion() {
+        // 20 × 20 cells: two runs of stencil sums per row of values
+        let grid = Grid8::new(20, 20).unwrap().with_terminal(StateId(399)).unwrap();
+        let r: Vec<f64> = (0..400).map(|s| -0.3 - 0.05 * (s % 11) as f64).collect();
+        let (g, fixed, rw) = setup(&grid, &r);
+        let rw = rw.unwrap();
+        assert!(rw.stencil_out.is_some());
+        for goal in [None, Some(210)] {
+            let k_max = 30;
+            let back = backward(&g, &rw, &fixed, goal, k_max, -1.0, None, Vec::new()).unwrap();
+            assert_eq!((back.last, back.stationary_at), (k_max, None));
+            let want = log_space(&g, &fixed, goal, &r, k_max);
+            for (k, row) in want.iter().enumerate() {
+                for (s, &v) in row.iter().enumerate().take(400) {
+                    let got = back.value(k, s);
+                    assert!(
+                        (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
+                        "{goal:?}, k {k}, node {s}: {got} against {v}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn values_spread_over_hundreds_of_nats_stay_in_the_window() {
+        // the largest value of each step is brought near 2^600, so a step's values may
+        // span about 1 500 binary orders (1 040 nats): a cell 500 nats below its
+        // neighbours, and cells falling about 98 nats a step below the sink (the largest,
+        // the odd node out of its run) for six steps, still fit
+        type Case = (usize, usize, fn(usize) -> f64, usize);
+        let cases: [Case; 2] = [(3, 3, |s| if s == 4 { -500.0 } else { 0.0 }, 6), (3, 2, |_| -100.0, 6)];
+        for (w, h, reward, k_max) in cases {
+            let grid = Grid8::new(w, h).unwrap();
+            let r: Vec<f64> = (0..w * h).map(reward).collect();
+            let (g, fixed, rw) = setup(&grid, &r);
+            let rw = rw.unwrap();
+            assert!(rw.stencil_out.is_some());
+            let back = backward(&g, &rw, &fixed, None, k_max, -1.0, None, Vec::new())
+                .unwrap_or_else(|_| panic!("{w} × {h}: left the window"));
+            let want = log_space(&g, &fixed, None, &r, k_max);
+            for (k, row) in want.iter().enumerate() {
+                for (s, &v) in row.iter().enumerate().take(w * h) {
+                    let got = back.value(k, s);
+                    assert!(
+                        (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
+                        "{w} × {h}, k {k}, node {s}: {got} against {v}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_value_that_falls_below_the_window_gives_the_pass_up() {
+        // cells 620 nats below the one rewarded corner: after one step those far from it
+        // are about 2^-294 while the corner is near 2^600; after two, a cell whose
+        // neighbours are all far falls to about 2^-1188, below the window
+        let grid = Grid8::new(3, 3).unwrap();
+        let r: Vec<f64> = (0..9).map(|s| if s == 8 { 0.0 } else { -620.0 }).collect();
+        let (g, fixed, rw) = setup(&grid, &r);
+        let rw = rw.unwrap();
+        let one = backward(&g, &rw, &fixed, None, 1, -1.0, None, Vec::new()).unwrap();
+        assert!((one.value(1, 0) - (-620.0 + 8f64.ln())).abs() < 1e-9);
+        assert!(backward(&g, &rw, &fixed, None, 2, -1.0, None, Vec::new()).is_err());
+        // the largest value overflowing is refused too: every reward far below zero makes
+        // the fixed nodes' μ̂ = 2^-q large, and μ̂ times a sum near 2^600 overflows
+        let (g, fixed, rw) = setup(&grid, &[-450.0; 9]);
+        assert!(backward(&g, &rw.unwrap(), &fixed, None, 2, -1.0, None, Vec::new()).is_err());
+    }
+
+    #[test]
+    fn stationarity_asks_every_edge_for_the_same_increment_within_its_tolerance() {
+        // a 3 × 3 grid without terminal cells; the sink (node 9) links only to itself
+        let (g, _, _) = setup(&Grid8::new(3, 3).unwrap(), &[0.0; 9]);
+        let all = |_: usize| true;
+        let mut hint = 0;
+        let prev: Vec<f64> = (0..10).map(|s: i32| 2f64.powi(-s)).collect();
+        let cur: Vec<f64> = prev.iter().map(|p| p * 0.25).collect();
+        assert!(
+            is_stationary(&g, &prev, &cur, 0, None, 1e-15, &all, &mut hint),
+            "one shift for all"
+        );
+        // the tolerance is tol · (1 + |V|), |V| taken from the binary exponent of the stored
+        // value and the scale, within ln 2 above: at V ≈ 0 a relative offset of
+        // 1.5 tol agrees and 1.8 tol does not; at V ≈ 1000 nats 900 tol agrees, 1100 do not
+        let tol = 1e-6;
+        let ones = vec![1.0; 10];
+        let halves = vec![0.5; 10];
+        for (scale, offset, agrees) in [
+            (1, 1.5, true),
+            (1, 1.8, false),
+            (1443, 900.0, true),
+            (1443, 1100.0, false),
+            (-1441, 900.0, true),
+            (-1441, 1100.0, false),
+        ] {
+            let mut c = halves.clone();
+            c[4] *= 1.0 + offset * tol;
+            let mut hint = 0;
+            assert_eq!(
+                is_stationary(&g, &ones, &c, scale, None, tol, &all, &mut hint),
+                agrees,
+                "scale {scale}, offset {offset} tol"
+            );
+        }
+        // the goal's own increment is not asked, nor are cells not checked
+        let mut off = halves.clone();
+        off[8] *= 1.1;
+        let only_goal = |s: usize| s == 8;
+        assert!(is_stationary(&g, &ones, &off, 1, Some(8), tol, &only_goal, &mut hint));
+        assert!(!is_stationary(&g, &ones, &off, 1, None, tol, &only_goal, &mut hint));
+        assert!(is_stationary(&g, &ones, &off, 1, None, tol, &|s| s == 9, &mut hint));
+        // the search starts at the hint and leaves it at the first cell that disagrees
+        let mut hint = 0;
+        assert!(!is_stationary(&g, &ones, &off, 1, None, tol, &all, &mut hint));
+        assert_eq!(hint, 4, "cells 0 to 3 do not link to cell 8");
+        let mut hint = 6;
+        assert!(!is_stationary(&g, &ones, &off, 1, None, tol, &all, &mut hint));
+        assert_eq!(hint, 7);
+    }
+}

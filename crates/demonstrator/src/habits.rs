@@ -399,8 +399,8 @@ mod tests {
 
     #[test]
     fn a_noisy_choice_takes_each_candidate_by_its_softmax_share() {
-        // Gumbel noise of scale T on each score: the larger wins with probability
-        // 1 / (1 + e^{−Δ/T})
+        // Gumbel noise of scale T on each score: a candidate wins with probability
+        // e^{s/T} / Σ e^{s'/T}; here one against three alike, Δ behind it
         let scene = Scene::lab();
         let t = 0.3;
         let p = Personality {
@@ -409,20 +409,48 @@ mod tests {
         };
         let hip = Point::new(1.0, 1.0);
         let table = scene.surface(Location::Table).footprint().center();
+        let behind = Point::new(1.0, 0.9);
         let mut positions = [Point::new(1.0, 9.0); 10];
         positions[Object::Jug.index()] = hip;
-        positions[Object::Bowl.index()] = Point::new(1.0, 0.9);
+        for o in [Object::Bowl, Object::Cup(Color::Red), Object::Plate(Color::Blue)] {
+            positions[o.index()] = behind;
+        }
         let walk = |o: Point| hip.distance(o) + o.distance(table);
-        let delta = walk(positions[Object::Bowl.index()]) - walk(hip);
+        let delta = walk(behind) - walk(hip);
         assert!(delta > 0.05 && delta < 0.3, "{delta}");
-        let want = 1.0 / (1.0 + (-delta / t).exp());
+        let want = 1.0 / (1.0 + 3.0 * (-delta / t).exp());
         let mut rng = chacha(6);
         let draws = 6000;
         let jugs = (0..draws)
             .filter(|_| choose(&scene, &p, &positions, &mut rng) == Object::Jug)
             .count() as f64
             / draws as f64;
+        // (noise taken off the scores instead would give the jug 0.04–0.08 more)
         assert!((jugs - want).abs() < 0.025, "{jugs:.3} against {want:.3}");
+    }
+
+    #[test]
+    fn without_a_shelf_for_a_kind_it_stays_on_the_table() {
+        // a big shelf that takes no plates: no shelf is left for them
+        let scene = Scene::from_ron(&Scene::lab_ron().replace(
+            "levels: [0.35, 0.75, 1.15, 1.55], body",
+            "levels: [0.35, 0.75, 1.15, 1.55], accepts: Some([Cup, JugBowl]), body",
+        ))
+        .unwrap();
+        assert!(shelves_for(&scene, ObjectKind::Plate).is_empty());
+        let p = walker(&scene);
+        let mut rng = chacha(10);
+        assert_eq!(pick_shelf(&scene, ObjectKind::Plate, &p, &mut rng), None);
+        // a plate in hand when clearing the table goes back to the table
+        let mut at = [Location::Table; 10];
+        at[Object::Plate(Color::Green).index()] = Location::Person;
+        let state = WorldState::new(at, Zone::Table).unwrap();
+        let goal = Task::ClearTable.goal();
+        let held = Object::Plate(Color::Green);
+        assert_eq!(
+            destination_of_held(&scene, &goal, &state, held, &p, &mut rng),
+            Location::Table
+        );
     }
 
     #[test]

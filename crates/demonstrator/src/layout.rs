@@ -194,4 +194,117 @@ mod tests {
             assert!(scene.surface(l).footprint().contains(slot.at.plane()));
         }
     }
+
+    /// Where `p` lies along the boundary of a rectangle of half extents `(w, d)` (local
+    /// coordinates), walked from `(−w, −d)` along +x, then +y, −x and −y; `None` off it.
+    fn along(p: Point, w: f64, d: f64) -> Option<f64> {
+        let on = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        if on(p.y, -d) {
+            Some(p.x + w)
+        } else if on(p.x, w) {
+            Some(2.0 * w + p.y + d)
+        } else if on(p.y, d) {
+            Some(2.0 * w + 2.0 * d + w - p.x)
+        } else if on(p.x, -w) {
+            Some(4.0 * w + 2.0 * d + d - p.y)
+        } else {
+            None
+        }
+    }
+
+    #[test]
+    fn spots_are_samples_of_the_ring_at_even_steps_along_it() {
+        let scene = Scene::lab();
+        let body = Body {
+            clearance: 0.25,
+            stand_off: 0.3,
+            reach: 0.75,
+        };
+        for l in Location::SURFACES {
+            let ring = scene.surface(l).footprint().inflate(body.stand_off);
+            let (w, d) = ring.half_extents();
+            let step = 4.0 * (w + d) / 96.0;
+            let spots = spots_around(&scene, l, &body);
+            let mut at: Vec<f64> = Vec::new();
+            for s in &spots {
+                let local = ring.to_local(*s);
+                let a = along(local, w, d).unwrap_or_else(|| panic!("{l}: {s:?} off the ring"));
+                let k = a / step;
+                assert!((k - k.round()).abs() < 1e-6, "{l}: {s:?} at {k} steps");
+                at.push(a);
+            }
+            // in order along the ring, each sample once
+            assert!(at.windows(2).all(|x| x[1] > x[0] + 0.5 * step), "{l}: {at:?}");
+        }
+        // the table's ring has spots on three sides: the chairs stand along the fourth
+        let ring = scene.surface(Location::Table).footprint().inflate(body.stand_off);
+        let (w, d) = ring.half_extents();
+        let sides: std::collections::BTreeSet<usize> = spots_around(&scene, Location::Table, &body)
+            .iter()
+            .map(|s| {
+                let a = along(ring.to_local(*s), w, d).unwrap();
+                [2.0 * w, 2.0 * w + 2.0 * d, 4.0 * w + 2.0 * d, f64::INFINITY]
+                    .iter()
+                    .position(|end| a < *end - 1e-9)
+                    .unwrap()
+            })
+            .collect();
+        assert_eq!(sides.into_iter().collect::<Vec<_>>(), [0, 1, 3]);
+    }
+
+    #[test]
+    fn slots_cover_the_surface_inset_by_the_radius_to_its_far_edges() {
+        let scene = Scene::lab();
+        let body = Body {
+            clearance: 0.25,
+            stand_off: 0.3,
+            reach: 0.8,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let table = scene.surface(Location::Table).footprint();
+        let (w, d) = table.half_extents();
+        let r = scene.object(Object::Cup(hirl_scene::Color::Red)).radius();
+        let (iw, id) = (w - r - 0.02, d - r - 0.02);
+        let (mut lo, mut hi) = (
+            Point::new(f64::INFINITY, f64::INFINITY),
+            Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for _ in 0..600 {
+            let slot = free_slot(
+                &scene,
+                Location::Table,
+                Object::Cup(hirl_scene::Color::Red),
+                &[],
+                &body,
+                None,
+                &mut rng,
+            )
+            .unwrap();
+            let p = table.to_local(slot.at.plane());
+            assert!(p.x.abs() <= iw + 1e-9 && p.y.abs() <= id + 1e-9, "{p:?}");
+            lo = Point::new(lo.x.min(p.x), lo.y.min(p.y));
+            hi = Point::new(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        // a 2 cm lattice from −iw: its last point within 2 cm of +iw
+        assert!((lo.x + iw).abs() < 1e-9 && (lo.y + id).abs() < 1e-9, "{lo:?}");
+        assert!(hi.x > iw - 0.02 && hi.y > id - 0.02, "{hi:?} against {iw}, {id}");
+        // a surface smaller than the object and its margin has no slot
+        let small = Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", "size: (0.3, 0.8)")).unwrap();
+        let plate = Object::Plate(hirl_scene::Color::Red);
+        assert!(free_slot(&small, Location::Table, plate, &[], &body, None, &mut rng).is_none());
+        assert!(
+            free_slot(
+                &small,
+                Location::Table,
+                Object::Cup(hirl_scene::Color::Red),
+                &[],
+                &body,
+                None,
+                &mut rng
+            )
+            .is_some()
+        );
+        let narrow = Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", "size: (1.2, 0.29)")).unwrap();
+        assert!(free_slot(&narrow, Location::Table, plate, &[], &body, None, &mut rng).is_none());
+    }
 }

@@ -492,3 +492,33 @@ fn the_person_stands_before_starting_hesitates_now_and_then_and_lifts_in_an_arc(
         assert!((0.059..=0.0601).contains(&rise), "a lift raised by {rise:.4} m");
     }
 }
+
+#[test]
+fn a_cup_in_hand_goes_to_the_table_while_the_table_lacks_one_else_to_a_shelf() {
+    let scene = Scene::lab();
+    // table for one; the blue cup in hand, one plate and the jug on the table; with the
+    // pink cup on the big shelf the table lacks a cup, with it on the table it has one
+    for (state, to_table) in [("3,1,1,1,0,1,1,1,0,1,3", true), ("3,0,1,1,0,1,1,1,0,1,3", false)] {
+        let initial: WorldState = state.parse().unwrap();
+        for seed in 0..4 {
+            let d = demonstrate(&scene, Task::TableForOne, initial, seed).unwrap();
+            let releases: Vec<_> = d
+                .events
+                .iter()
+                .filter_map(|e| match e.kind {
+                    EventKind::Release { object, to } => Some((object, to)),
+                    _ => None,
+                })
+                .collect();
+            let blue = hirl_scene::Object::Cup(hirl_scene::Color::Blue);
+            assert_eq!(releases.len(), 1, "{state}, seed {seed}: {releases:?}");
+            assert_eq!(releases[0].0, blue);
+            assert_eq!(
+                releases[0].1 == Location::Table,
+                to_table,
+                "{state}, seed {seed}: {releases:?}"
+            );
+            assert!(releases[0].1 == Location::Table || releases[0].1.is_shelf());
+        }
+    }
+}

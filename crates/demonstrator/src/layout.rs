@@ -288,6 +288,31 @@ mod tests {
         // a 2 cm lattice from −iw: its last point within 2 cm of +iw
         assert!((lo.x + iw).abs() < 1e-9 && (lo.y + id).abs() < 1e-9, "{lo:?}");
         assert!(hi.x > iw - 0.02 && hi.y > id - 0.02, "{hi:?} against {iw}, {id}");
+        // without a preferred place, near one of the four edges (within the tolerance of
+        // 0.12 / 0.8 m beyond the outermost lattice ring), the middle of each edge included
+        let mut sides = [false; 4];
+        for _ in 0..600 {
+            let slot = free_slot(
+                &scene,
+                Location::Table,
+                Object::Cup(hirl_scene::Color::Red),
+                &[],
+                &body,
+                None,
+                &mut rng,
+            )
+            .unwrap();
+            let p = table.to_local(slot.at.plane());
+            let edge = (w - p.x.abs()).min(d - p.y.abs());
+            assert!(edge <= r + 0.02 + 0.02 + 0.15 + 1e-9, "{p:?}: {edge} m from an edge");
+            if p.y.abs() < 0.5 * id {
+                sides[usize::from(p.x > 0.0)] |= p.x.abs() > iw - 0.05;
+            }
+            if p.x.abs() < 0.5 * iw {
+                sides[2 + usize::from(p.y > 0.0)] |= p.y.abs() > id - 0.05;
+            }
+        }
+        assert_eq!(sides, [true; 4]);
         // a surface smaller than the object and its margin has no slot
         let small = Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", "size: (0.3, 0.8)")).unwrap();
         let plate = Object::Plate(hirl_scene::Color::Red);

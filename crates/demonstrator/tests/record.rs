@@ -715,3 +715,129 @@ fn the_plain_style_and_the_random_styles() {
         ));
     }
 }
+
+#[test]
+fn marker_noise_has_its_standard_deviation_and_a_jump_moves_the_markers_with_their_body() {
+    let scene = Scene::lab();
+    let d = short(&scene, 20);
+    // 1 mm per axis, recorded in millimetres
+    let noise = NoiseParams {
+        position_sd: 0.001,
+        ..exact()
+    };
+    let st = RecordingStyle {
+        units: LengthUnit::Millimeters,
+        ..RecordingStyle::plain(&scene, "t")
+    };
+    let raw = RawRecording::parse(d.motive_csv(&scene, &st, &noise).unwrap().as_bytes()).unwrap();
+    let hip = raw_track(&scene, &raw, "Hip");
+    let mut sq = [0.0; 3];
+    for (p, t) in hip.iter().zip(&d.motion.person) {
+        let p = p.unwrap();
+        for (k, e) in [p.x - t.x, p.y - t.y, p.z - t.z].into_iter().enumerate() {
+            sq[k] += e * e;
+        }
+    }
+    for s in sq {
+        let sd = (s / hip.len() as f64).sqrt();
+        assert!((sd - 0.001).abs() < 0.0001, "{sd} m");
+    }
+    // the markers' noise too: the first marker's height, 5 cm above the hip
+    let csv = d
+        .motive_csv(
+            &scene,
+            &RecordingStyle {
+                markers: true,
+                ..st.clone()
+            },
+            &noise,
+        )
+        .unwrap();
+    let rows = cells(&csv);
+    let col = row(&rows, "Name")
+        .unwrap()
+        .iter()
+        .position(|c| *c == "Hip:Marker1")
+        .unwrap();
+    let first = rows.iter().position(|r| r[0] == "Frame").unwrap() + 1;
+    let errors: Vec<f64> = rows[first..]
+        .iter()
+        .enumerate()
+        .map(|(f, r)| {
+            let v: Vec<f64> = r[col..col + 3]
+                .iter()
+                .map(|x| x.parse::<f64>().unwrap() / 1000.0)
+                .collect();
+            scene.capture().to_scene([v[0], v[1], v[2]], UpAxis::Y).z - d.motion.person[f].z - 0.05
+        })
+        .collect();
+    let sd = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+    assert!((sd - 0.001).abs() < 0.0001, "markers: {sd} m");
+    // with jumps and markers, no noise: each marker keeps its place on its body, jumps and
+    // all
+    let noise = NoiseParams {
+        jitter_rate: 0.05,
+        ..exact()
+    };
+    let st = RecordingStyle {
+        markers: true,
+        ..RecordingStyle::plain(&scene, "t")
+    };
+    let csv = d.motive_csv(&scene, &st, &noise).unwrap();
+    let rows = cells(&csv);
+    let names = row(&rows, "Name").unwrap();
+    let first = rows.iter().position(|r| r[0] == "Frame").unwrap() + 1;
+    let offsets = [(0.12, 0.0, 0.05), (-0.08, 0.1, 0.0), (-0.08, -0.1, 0.02)];
+    let hip = names.iter().position(|c| *c == "Hip").unwrap();
+    let mut jumped = 0;
+    for (f, r) in rows[first..].iter().enumerate() {
+        let at = |c: usize| {
+            let v: Vec<f64> = r[c..c + 3].iter().map(|x| x.parse().unwrap()).collect();
+            scene.capture().to_scene([v[0], v[1], v[2]], UpAxis::Y)
+        };
+        let body = at(hip + 4);
+        let truth = d.motion.person[f];
+        jumped += usize::from(body.plane().distance(truth.plane()) > 0.004);
+        let (s, c) = d.motion.heading[f].sin_cos();
+        for (m, (x, y, z)) in offsets.iter().enumerate() {
+            let want = Point3::new(body.x + c * x - s * y, body.y + s * x + c * y, body.z + z);
+            assert_close(at(hip + 8 + 4 * m), want, 2e-6, &format!("frame {f}, marker {}", m + 1));
+        }
+    }
+    assert!(jumped > 20, "{jumped} frames jumped");
+}
+
+#[test]
+fn rotations_are_given_in_a_turned_capture_frame() {
+    // Motive's axes turned by 30° in the scene: the quaternion turns by the heading less
+    // the frame's yaw, and positions read back through the frame
+    let scene = Scene::from_ron(&Scene::lab_ron().replace(
+        "capture: (origin: (2.0, 2.0))",
+        "capture: (origin: (2.0, 2.0), yaw_deg: 30.0)",
+    ))
+    .unwrap();
+    assert!((scene.capture().yaw() - 30f64.to_radians()).abs() < 1e-12);
+    let d = short(&scene, 21);
+    let csv = d
+        .motive_csv(&scene, &RecordingStyle::plain(&scene, "t"), &exact())
+        .unwrap();
+    let rows = cells(&csv);
+    let hip = row(&rows, "Name").unwrap().iter().position(|c| *c == "Hip").unwrap();
+    for (f, r) in rows[7..].iter().enumerate() {
+        let q: Vec<f64> = r[hip..hip + 4].iter().map(|x| x.parse().unwrap()).collect();
+        let half = 0.5 * (d.motion.heading[f] - 30f64.to_radians());
+        assert!(
+            (q[1] - half.sin()).abs() < 1e-6 && (q[3] - half.cos()).abs() < 1e-6,
+            "frame {f}: {q:?}"
+        );
+    }
+    let rec = Recording::parse(&scene, csv.as_bytes(), &ReadParams::default()).unwrap();
+    for f in (0..d.n_frames()).step_by(50) {
+        assert_close(
+            rec.person().positions()[f],
+            d.motion.person[f],
+            2e-6,
+            &format!("frame {f}"),
+        );
+    }
+}

@@ -522,3 +522,35 @@ fn a_cup_in_hand_goes_to_the_table_while_the_table_lacks_one_else_to_a_shelf() {
         }
     }
 }
+
+#[test]
+fn walks_go_nearly_straight_and_now_and_then_take_a_detour() {
+    // per walk (the hip moving between two stops, at least 0.5 m apart), its length over
+    // the straight distance; detours (odds of 2–10 % a walk, through a point up to a metre
+    // off the way) make a few long
+    let scene = Scene::lab();
+    let mut ratios = Vec::new();
+    for seed in 300..360u64 {
+        let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
+        let hip = &d.motion.person;
+        for (start, len) in still_runs(d.n_frames(), |f| f > 0 && hip[f] != hip[f - 1]) {
+            let (from, to) = (start - 1, start + len - 1);
+            let walked: f64 = (from..to).map(|k| hip[k + 1].plane().distance(hip[k].plane())).sum();
+            let straight = hip[from].plane().distance(hip[to].plane());
+            if straight > 0.5 {
+                ratios.push(walked / straight);
+            }
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let n = ratios.len();
+    assert!(n > 150, "{n} walks");
+    // measured: median 1.011, 2 of 228 longer than 1.5 (a detour on every walk: median
+    // 1.22, 23 % longer than 1.5)
+    assert!(ratios[n / 2] < 1.05, "median {}", ratios[n / 2]);
+    let long = ratios.iter().filter(|r| **r > 1.5).count();
+    assert!(
+        long > 0 && (long as f64) < 0.08 * n as f64,
+        "{long} of {n} walks longer than 1.5 times the way"
+    );
+}

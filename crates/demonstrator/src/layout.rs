@@ -250,6 +250,13 @@ mod tests {
             })
             .collect();
         assert_eq!(sides.into_iter().collect::<Vec<_>>(), [0, 1, 3]);
+        // the middle of each of those three sides included
+        let table_spots = spots_around(&scene, Location::Table, &body);
+        let step = 4.0 * (w + d) / 96.0;
+        for middle in [Point::new(0.0, -d), Point::new(w, 0.0), Point::new(-w, 0.0)] {
+            let p = ring.from_local(middle);
+            assert!(table_spots.iter().any(|s| s.distance(p) <= step), "no spot near {p:?}");
+        }
     }
 
     #[test]
@@ -331,5 +338,40 @@ mod tests {
         );
         let narrow = Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", "size: (1.2, 0.29)")).unwrap();
         assert!(free_slot(&narrow, Location::Table, plate, &[], &body, None, &mut rng).is_none());
+    }
+
+    #[test]
+    fn with_a_preferred_place_a_slot_is_cheap_to_walk_to_and_to_reach() {
+        // the person by the table's right end: the slots it picks (cost: walk to the spot,
+        // half the reach from it, 0.8 per metre in from the edge) are on that end, near
+        // the edge and close to where it stands. Measured over 400 draws: 0.158 m walked,
+        // 0.432 m reached, 0.132 m in from the edge; with the reach counted against the
+        // walk (−) 0.519 m reached, with walk and reach multiplied 0.481 m walked
+        let scene = Scene::lab();
+        let body = Body {
+            clearance: 0.25,
+            stand_off: 0.3,
+            reach: 0.8,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let table = scene.surface(Location::Table).footprint();
+        let (w, d) = table.half_extents();
+        let near = Point::new(3.6, 2.3);
+        let cup = Object::Cup(hirl_scene::Color::Red);
+        let (mut edge, mut walk, mut reach) = (0.0, 0.0, 0.0);
+        let n = 400;
+        for _ in 0..n {
+            let slot = free_slot(&scene, Location::Table, cup, &[], &body, Some(near), &mut rng).unwrap();
+            let p = table.to_local(slot.at.plane());
+            assert!(p.x > 0.0, "{p:?} on the far end");
+            edge += (w - p.x.abs()).min(d - p.y.abs());
+            let spot = spot_for(&scene, &slot, &body).unwrap();
+            walk += spot.distance(near);
+            reach += spot.distance(slot.at.plane());
+        }
+        let mean = |x: f64| x / n as f64;
+        assert!(mean(walk) < 0.25, "{} m walked", mean(walk));
+        assert!(mean(reach) < 0.47, "{} m reached", mean(reach));
+        assert!(mean(edge) < 0.16, "{} m in from the edge", mean(edge));
     }
 }

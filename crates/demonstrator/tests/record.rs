@@ -742,7 +742,7 @@ fn marker_noise_has_its_standard_deviation_and_a_jump_moves_the_markers_with_the
         let sd = (s / hip.len() as f64).sqrt();
         assert!((sd - 0.001).abs() < 0.0001, "{sd} m");
     }
-    // the markers' noise too: the first marker's height, 5 cm above the hip
+    // the markers' noise too: the first marker, 12 cm ahead of the hip and 5 cm above it
     let csv = d
         .motive_csv(
             &scene,
@@ -760,19 +760,23 @@ fn marker_noise_has_its_standard_deviation_and_a_jump_moves_the_markers_with_the
         .position(|c| *c == "Hip:Marker1")
         .unwrap();
     let first = rows.iter().position(|r| r[0] == "Frame").unwrap() + 1;
-    let errors: Vec<f64> = rows[first..]
-        .iter()
-        .enumerate()
-        .map(|(f, r)| {
-            let v: Vec<f64> = r[col..col + 3]
-                .iter()
-                .map(|x| x.parse::<f64>().unwrap() / 1000.0)
-                .collect();
-            scene.capture().to_scene([v[0], v[1], v[2]], UpAxis::Y).z - d.motion.person[f].z - 0.05
-        })
-        .collect();
-    let sd = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
-    assert!((sd - 0.001).abs() < 0.0001, "markers: {sd} m");
+    let mut sq = [0.0; 3];
+    for (f, r) in rows[first..].iter().enumerate() {
+        let v: Vec<f64> = r[col..col + 3]
+            .iter()
+            .map(|x| x.parse::<f64>().unwrap() / 1000.0)
+            .collect();
+        let p = scene.capture().to_scene([v[0], v[1], v[2]], UpAxis::Y);
+        let (h, (s, c)) = (d.motion.person[f], d.motion.heading[f].sin_cos());
+        let want = [h.x + 0.12 * c, h.y + 0.12 * s, h.z + 0.05];
+        for (k, (got, want)) in [p.x, p.y, p.z].into_iter().zip(want).enumerate() {
+            sq[k] += (got - want).powi(2);
+        }
+    }
+    for s in sq {
+        let sd = (s / (rows.len() - first) as f64).sqrt();
+        assert!((sd - 0.001).abs() < 0.0001, "markers: {sd} m");
+    }
     // with jumps and markers, no noise: each marker keeps its place on its body, jumps and
     // all
     let noise = NoiseParams {

@@ -877,9 +877,9 @@ mod tests {
         // the largest value of each step is brought near 2^600, so a step's values may
         // span about 1 500 binary orders (1 040 nats): a cell 500 nats below its
         // neighbours, and cells falling about 98 nats a step below the sink (the largest,
-        // the odd node out of its run) for six steps, still fit
+        // the odd node out of its run) for eight steps, 1 130 binary orders, still fit
         type Case = (usize, usize, fn(usize) -> f64, usize);
-        let cases: [Case; 2] = [(3, 3, |s| if s == 4 { -500.0 } else { 0.0 }, 6), (3, 2, |_| -100.0, 6)];
+        let cases: [Case; 2] = [(3, 3, |s| if s == 4 { -500.0 } else { 0.0 }, 6), (3, 2, |_| -100.0, 8)];
         for (w, h, reward, k_max) in cases {
             let grid = Grid8::new(w, h).unwrap();
             let r: Vec<f64> = (0..w * h).map(reward).collect();

@@ -574,7 +574,7 @@ mod tests {
     use crate::dynamics::Dynamics;
     use crate::features::FeatureKind;
     use crate::grid::Grid8;
-    use crate::kernel::log_sum_exp;
+    use crate::kernel::reference;
     use hirl_mdp::StateId;
 
     /// The graph of `grid`, its fixed nodes and the kernel's rewards for state rewards `r`
@@ -591,39 +591,12 @@ mod tests {
         (g, fixed, rw)
     }
 
-    /// `V_k` by the log-space recursion `V_k(s) = r(s) + ln Σ_e w_e exp V_{k−1}(s'_e)`.
     fn log_space(g: &Graph, fixed: &[bool], r: &[f64], k_max: usize) -> Vec<Vec<f64>> {
-        let mut v = vec![vec![0.0; g.n_nodes]];
-        for k in 1..=k_max {
-            let prev = &v[k - 1];
-            let cur = (0..g.n_nodes)
-                .map(|s| {
-                    if fixed[s] {
-                        return 0.0;
-                    }
-                    let terms: Vec<f64> = g
-                        .edges(s)
-                        .filter(|&e| g.edge_mult[e] > 0.0)
-                        .map(|e| g.edge_mult[e].ln() + prev[g.edge_next[e] as usize])
-                        .collect();
-                    r[s] + log_sum_exp(&terms)
-                })
-                .collect();
-            v.push(cur);
-        }
-        v
+        reference::log_space(g, fixed, None, r, k_max)
     }
 
     fn check_values(back: &ExtBackward, want: &[Vec<f64>]) {
-        for (k, row) in want.iter().enumerate() {
-            for (s, &v) in row.iter().enumerate() {
-                let got = back.value(k, s);
-                assert!(
-                    (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
-                    "k {k}, node {s}: {got} against {v}"
-                );
-            }
-        }
+        reference::check_values(|k, s| back.value(k, s), want, usize::MAX, "");
     }
 
     #[test]

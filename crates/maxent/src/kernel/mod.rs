@@ -109,6 +109,51 @@ pub(crate) fn increments_agree(a: f64, b: f64, value: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + value.abs())
 }
 
+/// What the fast kernels' unit tests compare with.
+#[cfg(test)]
+pub(crate) mod reference {
+    use super::log_sum_exp;
+    use crate::dynamics::Graph;
+
+    /// `V_k` for `k = 0..=k_max` by the log-space recursion
+    /// `V_k(s) = r(s) + ln Σ_e w_e exp V_{k−1}(s'_e)`, fixed nodes and the goal at 0.
+    pub(crate) fn log_space(g: &Graph, fixed: &[bool], goal: Option<usize>, r: &[f64], k_max: usize) -> Vec<Vec<f64>> {
+        let mut v = vec![vec![0.0; g.n_nodes]];
+        for k in 1..=k_max {
+            let prev = &v[k - 1];
+            let cur = (0..g.n_nodes)
+                .map(|s| {
+                    if fixed[s] || Some(s) == goal {
+                        return 0.0;
+                    }
+                    let terms: Vec<f64> = g
+                        .edges(s)
+                        .filter(|&e| g.edge_mult[e] > 0.0)
+                        .map(|e| g.edge_mult[e].ln() + prev[g.edge_next[e] as usize])
+                        .collect();
+                    r[s] + log_sum_exp(&terms)
+                })
+                .collect();
+            v.push(cur);
+        }
+        v
+    }
+
+    /// Asserts `value(k, s)` within `10⁻¹² (1 + |V|)` of `want[k][s]` for the first
+    /// `nodes` nodes of every row.
+    pub(crate) fn check_values(value: impl Fn(usize, usize) -> f64, want: &[Vec<f64>], nodes: usize, tag: &str) {
+        for (k, row) in want.iter().enumerate() {
+            for (s, &v) in row.iter().enumerate().take(nodes) {
+                let got = value(k, s);
+                assert!(
+                    (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
+                    "{tag}k {k}, node {s}: {got} against {v}"
+                );
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

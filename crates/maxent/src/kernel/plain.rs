@@ -790,7 +790,7 @@ mod tests {
     use crate::features::FeatureKind;
     use crate::grid::Grid8;
     use crate::kernel::extended::links;
-    use crate::kernel::log_sum_exp;
+    use crate::kernel::reference::{check_values, log_space};
     use hirl_mdp::StateId;
 
     /// The graph of `grid`, its fixed nodes and the plain kernel's rewards for state
@@ -805,30 +805,6 @@ mod tests {
         let (out, inc) = links(&g, &g.edge_mult);
         let rw = PlainRewards::new(&g, &fixed, &best, out, inc, None);
         (g, fixed, rw)
-    }
-
-    /// `V_k` by `V_k(s) = r(s) + ln Σ_e w_e exp V_{k−1}(s'_e)`, fixed nodes at 0 and the
-    /// goal's value kept at 0.
-    fn log_space(g: &Graph, fixed: &[bool], goal: Option<usize>, r: &[f64], k_max: usize) -> Vec<Vec<f64>> {
-        let mut v = vec![vec![0.0; g.n_nodes]];
-        for k in 1..=k_max {
-            let prev = &v[k - 1];
-            let cur = (0..g.n_nodes)
-                .map(|s| {
-                    if fixed[s] || Some(s) == goal {
-                        return 0.0;
-                    }
-                    let terms: Vec<f64> = g
-                        .edges(s)
-                        .filter(|&e| g.edge_mult[e] > 0.0)
-                        .map(|e| g.edge_mult[e].ln() + prev[g.edge_next[e] as usize])
-                        .collect();
-                    r[s] + log_sum_exp(&terms)
-                })
-                .collect();
-            v.push(cur);
-        }
-        v
     }
 
     #[test]
@@ -860,15 +836,7 @@ mod tests {
             let back = backward(&g, &rw, &fixed, goal, k_max, -1.0, None, Vec::new()).unwrap();
             assert_eq!((back.last, back.stationary_at), (k_max, None));
             let want = log_space(&g, &fixed, goal, &r, k_max);
-            for (k, row) in want.iter().enumerate() {
-                for (s, &v) in row.iter().enumerate().take(400) {
-                    let got = back.value(k, s);
-                    assert!(
-                        (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
-                        "{goal:?}, k {k}, node {s}: {got} against {v}"
-                    );
-                }
-            }
+            check_values(|k, s| back.value(k, s), &want, 400, &format!("{goal:?}, "));
         }
     }
 
@@ -889,15 +857,7 @@ mod tests {
             let back = backward(&g, &rw, &fixed, None, k_max, -1.0, None, Vec::new())
                 .unwrap_or_else(|_| panic!("{w} × {h}: left the window"));
             let want = log_space(&g, &fixed, None, &r, k_max);
-            for (k, row) in want.iter().enumerate() {
-                for (s, &v) in row.iter().enumerate().take(w * h) {
-                    let got = back.value(k, s);
-                    assert!(
-                        (got - v).abs() <= 1e-12 * (1.0 + v.abs()),
-                        "{w} × {h}, k {k}, node {s}: {got} against {v}"
-                    );
-                }
-            }
+            check_values(|k, s| back.value(k, s), &want, w * h, &format!("{w} × {h}, "));
         }
     }
 

@@ -215,11 +215,7 @@ mod tests {
     #[test]
     fn spots_are_samples_of_the_ring_at_even_steps_along_it() {
         let scene = Scene::lab();
-        let body = Body {
-            clearance: 0.25,
-            stand_off: 0.3,
-            reach: 0.75,
-        };
+        let body = person(0.75);
         for l in Location::SURFACES {
             let ring = scene.surface(l).footprint().inflate(body.stand_off);
             let (w, d) = ring.half_extents();
@@ -259,57 +255,45 @@ mod tests {
         }
     }
 
+    /// A person of 0.25 m clearance who stands 0.3 m off a surface and reaches `reach`.
+    fn person(reach: f64) -> Body {
+        Body {
+            clearance: 0.25,
+            stand_off: 0.3,
+            reach,
+        }
+    }
+
+    const CUP: Object = Object::Cup(hirl_scene::Color::Red);
+
     #[test]
     fn slots_cover_the_surface_inset_by_the_radius_to_its_far_edges() {
         let scene = Scene::lab();
-        let body = Body {
-            clearance: 0.25,
-            stand_off: 0.3,
-            reach: 0.8,
-        };
+        let body = person(0.8);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
         let table = scene.surface(Location::Table).footprint();
         let (w, d) = table.half_extents();
-        let r = scene.object(Object::Cup(hirl_scene::Color::Red)).radius();
+        let r = scene.object(CUP).radius();
         let (iw, id) = (w - r - 0.02, d - r - 0.02);
-        let (mut lo, mut hi) = (
-            Point::new(f64::INFINITY, f64::INFINITY),
-            Point::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
-        );
-        for _ in 0..600 {
-            let slot = free_slot(
-                &scene,
-                Location::Table,
-                Object::Cup(hirl_scene::Color::Red),
-                &[],
-                &body,
-                None,
-                &mut rng,
-            )
-            .unwrap();
-            let p = table.to_local(slot.at.plane());
-            assert!(p.x.abs() <= iw + 1e-9 && p.y.abs() <= id + 1e-9, "{p:?}");
-            lo = Point::new(lo.x.min(p.x), lo.y.min(p.y));
-            hi = Point::new(hi.x.max(p.x), hi.y.max(p.y));
-        }
+        let slots: Vec<Point> = (0..1200)
+            .map(|_| {
+                let slot = free_slot(&scene, Location::Table, CUP, &[], &body, None, &mut rng).unwrap();
+                table.to_local(slot.at.plane())
+            })
+            .collect();
+        assert!(slots.iter().all(|p| p.x.abs() <= iw + 1e-9 && p.y.abs() <= id + 1e-9));
         // a 2 cm lattice from −iw: its last point within 2 cm of +iw
-        assert!((lo.x + iw).abs() < 1e-9 && (lo.y + id).abs() < 1e-9, "{lo:?}");
-        assert!(hi.x > iw - 0.02 && hi.y > id - 0.02, "{hi:?} against {iw}, {id}");
+        let extreme = |f: fn(f64, f64) -> f64, axis: fn(&Point) -> f64| slots.iter().map(axis).reduce(f).unwrap();
+        let (lo, hi) = (
+            (extreme(f64::min, |p| p.x), extreme(f64::min, |p| p.y)),
+            (extreme(f64::max, |p| p.x), extreme(f64::max, |p| p.y)),
+        );
+        assert!((lo.0 + iw).abs() < 1e-9 && (lo.1 + id).abs() < 1e-9, "{lo:?}");
+        assert!(hi.0 > iw - 0.02 && hi.1 > id - 0.02, "{hi:?} against {iw}, {id}");
         // without a preferred place, near one of the four edges (within the tolerance of
         // 0.12 / 0.8 m beyond the outermost lattice ring), the middle of each edge included
         let mut sides = [false; 4];
-        for _ in 0..600 {
-            let slot = free_slot(
-                &scene,
-                Location::Table,
-                Object::Cup(hirl_scene::Color::Red),
-                &[],
-                &body,
-                None,
-                &mut rng,
-            )
-            .unwrap();
-            let p = table.to_local(slot.at.plane());
+        for p in &slots {
             let edge = (w - p.x.abs()).min(d - p.y.abs());
             assert!(edge <= r + 0.02 + 0.02 + 0.15 + 1e-9, "{p:?}: {edge} m from an edge");
             if p.y.abs() < 0.5 * id {
@@ -321,22 +305,12 @@ mod tests {
         }
         assert_eq!(sides, [true; 4]);
         // a surface smaller than the object and its margin has no slot
-        let small = Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", "size: (0.3, 0.8)")).unwrap();
+        let resized = |size: &str| Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", size)).unwrap();
         let plate = Object::Plate(hirl_scene::Color::Red);
+        let small = resized("size: (0.3, 0.8)");
         assert!(free_slot(&small, Location::Table, plate, &[], &body, None, &mut rng).is_none());
-        assert!(
-            free_slot(
-                &small,
-                Location::Table,
-                Object::Cup(hirl_scene::Color::Red),
-                &[],
-                &body,
-                None,
-                &mut rng
-            )
-            .is_some()
-        );
-        let narrow = Scene::from_ron(&Scene::lab_ron().replace("size: (1.2, 0.8)", "size: (1.2, 0.29)")).unwrap();
+        assert!(free_slot(&small, Location::Table, CUP, &[], &body, None, &mut rng).is_some());
+        let narrow = resized("size: (1.2, 0.29)");
         assert!(free_slot(&narrow, Location::Table, plate, &[], &body, None, &mut rng).is_none());
     }
 
@@ -348,20 +322,15 @@ mod tests {
         // 0.432 m reached, 0.132 m in from the edge; with the reach counted against the
         // walk (−) 0.519 m reached, with walk and reach multiplied 0.481 m walked
         let scene = Scene::lab();
-        let body = Body {
-            clearance: 0.25,
-            stand_off: 0.3,
-            reach: 0.8,
-        };
+        let body = person(0.8);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let table = scene.surface(Location::Table).footprint();
         let (w, d) = table.half_extents();
         let near = Point::new(3.6, 2.3);
-        let cup = Object::Cup(hirl_scene::Color::Red);
         let (mut edge, mut walk, mut reach) = (0.0, 0.0, 0.0);
         let n = 400;
         for _ in 0..n {
-            let slot = free_slot(&scene, Location::Table, cup, &[], &body, Some(near), &mut rng).unwrap();
+            let slot = free_slot(&scene, Location::Table, CUP, &[], &body, Some(near), &mut rng).unwrap();
             let p = table.to_local(slot.at.plane());
             assert!(p.x > 0.0, "{p:?} on the far end");
             edge += (w - p.x.abs()).min(d - p.y.abs());

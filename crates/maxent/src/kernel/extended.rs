@@ -571,8 +571,6 @@ pub(crate) fn forward(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::Dynamics;
-    use crate::features::FeatureKind;
     use crate::grid::Grid8;
     use crate::kernel::reference;
     use hirl_mdp::StateId;
@@ -580,12 +578,7 @@ mod tests {
     /// The graph of `grid`, its fixed nodes and the kernel's rewards for state rewards `r`
     /// (edge weights: the number of actions merged into the edge).
     fn setup(grid: &Grid8, r: &[f64]) -> (Graph, Vec<bool>, ExtRewards) {
-        let d = Dynamics::compile(grid);
-        let g = Graph::build(&d, FeatureKind::State);
-        let mut fixed = d.terminal.clone();
-        fixed.push(true);
-        let mut best = r.to_vec();
-        best.push(0.0);
+        let (g, fixed, best) = reference::lattice(grid, r);
         let ln_w = g.edge_mult.iter().map(|m| m.ln()).collect();
         let rw = ExtRewards::new(&g, &fixed, &best, &g.edge_mult, ln_w);
         (g, fixed, rw)

@@ -113,7 +113,21 @@ pub(crate) fn increments_agree(a: f64, b: f64, value: f64, tol: f64) -> bool {
 #[cfg(test)]
 pub(crate) mod reference {
     use super::log_sum_exp;
-    use crate::dynamics::Graph;
+    use crate::dynamics::{Dynamics, Graph};
+    use crate::features::FeatureKind;
+    use crate::grid::Grid8;
+
+    /// The graph of `grid` for state rewards, its fixed nodes (terminal cells and the sink)
+    /// and each node's best reward (`r`, the sink's 0 after it).
+    pub(crate) fn lattice(grid: &Grid8, r: &[f64]) -> (Graph, Vec<bool>, Vec<f64>) {
+        let d = Dynamics::compile(grid);
+        let g = Graph::build(&d, FeatureKind::State);
+        let mut fixed = d.terminal.clone();
+        fixed.push(true);
+        let mut best = r.to_vec();
+        best.push(0.0);
+        (g, fixed, best)
+    }
 
     /// `V_k` for `k = 0..=k_max` by the log-space recursion
     /// `V_k(s) = r(s) + ln Σ_e w_e exp V_{k−1}(s'_e)`, fixed nodes and the goal at 0.

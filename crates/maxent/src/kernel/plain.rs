@@ -786,22 +786,15 @@ pub(crate) fn forward(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::Dynamics;
-    use crate::features::FeatureKind;
     use crate::grid::Grid8;
     use crate::kernel::extended::links;
-    use crate::kernel::reference::{check_values, log_space};
+    use crate::kernel::reference::{check_values, lattice, log_space};
     use hirl_mdp::StateId;
 
     /// The graph of `grid`, its fixed nodes and the plain kernel's rewards for state
     /// rewards `r` (`None` when they do not fit the window).
     fn setup(grid: &Grid8, r: &[f64]) -> (Graph, Vec<bool>, Option<PlainRewards>) {
-        let d = Dynamics::compile(grid);
-        let g = Graph::build(&d, FeatureKind::State);
-        let mut fixed = d.terminal.clone();
-        fixed.push(true);
-        let mut best = r.to_vec();
-        best.push(0.0);
+        let (g, fixed, best) = lattice(grid, r);
         let (out, inc) = links(&g, &g.edge_mult);
         let rw = PlainRewards::new(&g, &fixed, &best, out, inc, None);
         (g, fixed, rw)

@@ -395,17 +395,17 @@ fn a_place_is_taken_near_an_edge_and_near_the_way_the_person_comes() {
     assert!(mean(&extra) < 0.2, "{:.3} m farther", mean(&extra));
 }
 
-/// Runs of frames in which `still(f)` holds, as (start, length).
-fn still_runs(n: usize, still: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
+/// Runs of frames in which `holds(f)`, as (start, length).
+fn runs_where(n: usize, holds: impl Fn(usize) -> bool) -> Vec<(usize, usize)> {
     let mut out = Vec::new();
     let mut f = 0;
     while f < n {
-        if !still(f) {
+        if !holds(f) {
             f += 1;
             continue;
         }
         let start = f;
-        while f < n && still(f) {
+        while f < n && holds(f) {
             f += 1;
         }
         out.push((start, f - start));
@@ -430,7 +430,7 @@ fn the_person_stands_before_starting_hesitates_now_and_then_and_lifts_in_an_arc(
         // a hesitation: the hip stops while walking (it moves in the frames on both sides)
         // for 0.4 to 1.5 s
         let hip_still = |f: usize| f > 0 && m.person[f] == m.person[f - 1];
-        let runs = still_runs(n, hip_still);
+        let runs = runs_where(n, hip_still);
         for w in runs.windows(2) {
             // between two stands: one walk (with its hesitations)
             let gap = w[1].0 - (w[0].0 + w[0].1);
@@ -533,7 +533,7 @@ fn walks_go_nearly_straight_and_now_and_then_take_a_detour() {
     for seed in 300..360u64 {
         let d = short(&scene, Task::ALL[(seed % 16) as usize], seed);
         let hip = &d.motion.person;
-        for (start, len) in still_runs(d.n_frames(), |f| f > 0 && hip[f] != hip[f - 1]) {
+        for (start, len) in runs_where(d.n_frames(), |f| f > 0 && hip[f] != hip[f - 1]) {
             let (from, to) = (start - 1, start + len - 1);
             let walked: f64 = (from..to).map(|k| hip[k + 1].plane().distance(hip[k].plane())).sum();
             let straight = hip[from].plane().distance(hip[to].plane());

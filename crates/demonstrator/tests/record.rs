@@ -119,7 +119,7 @@ fn cells(csv: &str) -> Vec<Vec<&str>> {
     csv.lines().map(|l| l.split(',').collect()).collect()
 }
 
-/// The row that starts with `first`, `second`.
+/// The description row whose cells start with an empty one and `second`.
 fn row<'a>(rows: &'a [Vec<&'a str>], second: &str) -> Option<&'a Vec<&'a str>> {
     rows.iter().find(|r| r.len() > 1 && r[0].is_empty() && r[1] == second)
 }

@@ -1254,6 +1254,35 @@ mod tests {
     }
 
     #[test]
+    fn a_spike_is_at_most_spike_s_long_wherever_the_times_start() {
+        // 0.1 s at 120 Hz: 12 samples 2 m off the track are a spike, 13 a teleport (2 m
+        // takes 0.4 s at `max_speed`, so no trim of at most 12 samples at either jump
+        // makes it a motion)
+        let p = |x: f64| Some(Point3::new(x, 1.0, 0.8));
+        let params = ReadParams::default();
+        for start in [0.0, 1000.0] {
+            let times: Vec<f64> = times(60).iter().map(|t| t + start).collect();
+            for (len, spike) in [(12, true), (13, false)] {
+                let mut track: Vec<Option<Point3>> = (0..60).map(|f| p(1.0 + 0.001 * f as f64)).collect();
+                for s in track.iter_mut().skip(20).take(len) {
+                    *s = p(3.0);
+                }
+                let mut w = Vec::new();
+                let result = drop_spikes("b", &mut track, &times, &params, &mut w);
+                assert_eq!(result.is_ok(), spike, "from {start} s, {len} samples: {result:?}");
+                if spike {
+                    assert!(track[20..20 + len].iter().all(Option::is_none));
+                    assert!(track[19].is_some() && track[20 + len].is_some());
+                    assert!(
+                        matches!(&w[..], [Warning::Spike { frame: 20, frames, .. }] if *frames == len),
+                        "{w:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
     fn spikes_near_the_ends_of_a_track_are_dropped() {
         let p = |z: f64| Some(Point3::new(1.0, 1.0, z));
         let params = ReadParams::default();

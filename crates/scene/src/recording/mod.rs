@@ -1283,6 +1283,29 @@ mod tests {
     }
 
     #[test]
+    fn a_few_samples_between_gaps_off_a_resting_place_are_a_spike() {
+        // at rest at 0.75 m, lost for 10 frames, 3 samples, lost for 10 more, at rest again:
+        // the 3 samples 8 cm up are dropped, 5 mm up kept; were the body moving on both
+        // sides, 8 cm would be within what an acceleration over the gaps allows, and kept
+        let params = ReadParams::default();
+        for (moving, dz, dropped) in [(false, 0.08, true), (false, 0.005, false), (true, 0.08, false)] {
+            let x = |f: usize| if moving { 1.0 + 0.5 * f as f64 / 120.0 } else { 1.0 };
+            let mut track: Vec<Option<Point3>> = (0..400).map(|f| Some(Point3::new(x(f), 1.0, 0.75))).collect();
+            for f in (200..210).chain(213..223) {
+                track[f] = None;
+            }
+            for f in 210..213 {
+                track[f] = Some(Point3::new(x(f), 1.0, 0.75 + dz));
+            }
+            let mut w = Vec::new();
+            drop_spikes("cup", &mut track, &times(400), &params, &mut w).unwrap();
+            let what = format!("moving {moving}, {dz} m up");
+            assert_eq!(track[210..213].iter().all(Option::is_none), dropped, "{what}: {w:?}");
+            assert_eq!(w.len(), usize::from(dropped), "{what}: {w:?}");
+        }
+    }
+
+    #[test]
     fn spikes_near_the_ends_of_a_track_are_dropped() {
         let p = |z: f64| Some(Point3::new(1.0, 1.0, z));
         let params = ReadParams::default();

@@ -304,8 +304,7 @@ fn a_grasp_is_the_objects_first_move_and_a_release_its_arrival() {
                     assert_ne!(track[e.frame], track[e.frame - 1], "seed {seed}: {e:?}");
                     assert_eq!(track[e.frame], track[e.frame + 1], "seed {seed}: {e:?}");
                     // set down smoothly: its last step is short
-                    let (a, b) = (track[e.frame - 1], track[e.frame]);
-                    let step = ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
+                    let step = track[e.frame - 1].distance(track[e.frame]);
                     assert!(step < 0.01, "seed {seed}: {e:?}, last step {step:.4} m");
                 }
                 EventKind::Zone { .. } => {}

@@ -41,7 +41,7 @@ fn bone(separator: char) -> PersonTrack {
 }
 
 fn assert_close(a: Point3, b: Point3, tol: f64, what: &str) {
-    let d = ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
+    let d = a.distance(b);
     assert!(d <= tol, "{what}: {a:?} against {b:?}, {d:.2e} m apart");
 }
 
